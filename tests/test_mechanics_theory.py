@@ -307,6 +307,27 @@ def _check_early(c, a):
     assert v.points[0] - 1e-6 <= s_first[0] <= v.points[0] + 0.02
 
 
+# A conjugate point at t = 0.9958 (c = (2, 1, 1), from the paper's box) that the full count
+# at rtol 1e-4 once passed over: the last step's end-point turn bound called it far from the
+# vertical though det J had changed sign in it (kernel docstring, _plane_turn).
+LATE = ((2.0, 1.0, 1.0), (5.342756555821545, -3.19253546328471, 1.585995202133442,
+                          -3.5009025282458026, -13.577431652297918, 57.659599268051835))
+
+
+def test_late_conjugate_point_found_by_the_count_alone():
+    c, a = LATE
+    v = ref.stability(a, c)[0]
+    assert not v.stable and v.count == 1 and 0.99 < v.points[0] < 1.0
+    rod = rodplan.Rod(c)
+    for screen in (True, False):  # with and without the screening pass
+        stable, s_first, _, _ = rod.shapes(np.array([a]), 2, screen=screen)
+        assert not stable[0]
+        assert v.points[0] - 1e-6 <= s_first[0] <= 1.0
+    eq = rod.equilibrium(a)
+    assert len(eq.conjugate_points) == 1
+    assert abs(eq.conjugate_points[0] - v.points[0]) <= 1e-5
+
+
 # ---- bad input ----------------------------------------------------------------------------------
 @pytest.mark.parametrize(("kwargs", "name"), [
     ({"stiffness": (0.0, 1.0, 1.0)}, "stiffness"),

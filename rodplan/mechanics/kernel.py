@@ -45,7 +45,12 @@ with their multiplicity, not by the sign of det J alone:
   Independently, a sign change of det J means an odd number of them.
 * Steps far from the vertical are not counted: the sine of the plane's least angle to
   {x = 0} is sigma_min of the J block of the orthonormal frame; if that angle exceeds
-  ANGLE_SAFETY times the angle the plane turns in the step, J cannot become singular in it.
+  ANGLE_SAFETY times the largest principal angle between the planes at the step's two ends
+  (_plane_turn), J is taken not to become singular in it. The end points do not bound the
+  plane's excursion inside the step, which the margin ANGLE_SAFETY and the step control
+  (the turn per step is kept below what the distance allows) are there to cover; and the
+  sign of det J is checked at the end of such a step as well: a change means the step is
+  counted after all (a case found over the paper's box, c = (2, 1, 1)).
   Distances here are measured after a fixed symplectic scaling of rotations and translations
   (SCALE_ROT, SCALE_TRANS), which changes no count, only which steps are provably far.
   The frame is also renormalised whenever its columns grow (exponential growth under large
@@ -627,15 +632,18 @@ def _gershgorin_max(G):
 
 
 @_jit
-def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn):
-    """How far the plane of (Jm; Pm) has left that of the orthonormal (Jo; Po).
+def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn, L):
+    """The sine of the largest principal angle between the plane of (Jm; Pm) and that of the
+    orthonormal (Jo; Po): how far the plane has turned in a step.
 
-    With C = Z_old^T Z_new, the component of Z_new = (Jm; Pm) normal to the old plane is
-    D = Z_new - Z_old C, and D^T D = Z_new^T Z_new - C^T C. Returns sqrt(lambda_max bound of
-    D^T D) (trace or Gershgorin) divided by the smallest column norm of Z_new: an upper bound
-    on the sine of the largest principal angle between the two planes while Z_new is near
-    orthonormal, as it is one step after renormalisation. C (6, 6) is scratch; Gn receives
-    Z_new^T Z_new (for _renormalize_gram).
+    With Z_new = (Jm; Pm), Gn = Z_new^T Z_new = L L^T (Cholesky) and C = Z_old^T Z_new,
+    Q = Z_new L^-T is an orthonormal basis of the new plane and E = Z_old^T Q = C L^-T has the
+    cosines of the principal angles as its singular values, so sin^2 of the largest one is
+    lambda_max(I - E^T E), bounded above by the trace or Gershgorin (_gershgorin_max). This
+    holds however far Z_new is from orthonormal (the columns of a long step's frame skew: the
+    smallest column norm, used here before, overstates sigma_min(Z_new) and so understated the
+    turn). Returns inf if Gn is not numerically positive definite. W, C (6, 6) are scratch;
+    Gn receives Z_new^T Z_new (for _renormalize_gram); L (6, 6) its Cholesky factor.
     """
     for i in range(6):
         for j in range(6):
@@ -643,7 +651,6 @@ def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn):
             for k in range(6):
                 v += Jo[k, i] * Jm[k, j] + Po[k, i] * Pm[k, j]
             C[i, j] = v
-    cmin = np.inf
     for i in range(6):
         for j in range(i, 6):
             v = 0.0
@@ -651,14 +658,36 @@ def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn):
                 v += Jm[k, i] * Jm[k, j] + Pm[k, i] * Pm[k, j]
             Gn[i, j] = v
             Gn[j, i] = v
-            if i == j:
-                cmin = min(cmin, v)
+    for j in range(6):
+        d = Gn[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 1e-300:
+            return np.inf
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, 6):
+            v = Gn[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v / d
+    # E = C L^-T, row by row: L e_i^T = c_i^T (forward substitution), into W
+    for i in range(6):
+        for j in range(6):
+            v = C[i, j]
+            for k in range(j):
+                v -= L[j, k] * W[i, k]
+            W[i, j] = v / L[j, j]
+    # I - E^T E (positive semidefinite: cosines <= 1), into C
+    for i in range(6):
+        for j in range(i, 6):
+            v = 1.0 if i == j else 0.0
             for k in range(6):
-                v -= C[k, i] * C[k, j]
-            W[i, j] = v
-            W[j, i] = v
-    lam = max(0.0, _gershgorin_max(W))
-    return np.sqrt(lam / cmin) if cmin > 0.0 else np.inf
+                v -= W[k, i] * W[k, j]
+            C[i, j] = v
+            C[j, i] = v
+    lam = max(0.0, _gershgorin_max(C))
+    return np.sqrt(lam)
 
 
 @_jit
@@ -958,12 +987,14 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     rot = 0.0
     initial_state(a, n, y)
     rhs(y, ci, n, K[0])
-    # initial step: resolve the fastest scale; |u| and sqrt(|f| / c) bound the rates
+    # initial step: about the step DOPRI5 settles on for the fastest scale (|u| and
+    # sqrt(|f| / c) bound the rates); error control shrinks it if needed. A smaller start
+    # (0.2 rtol**0.2 / rate) costs two or three more steps of ramp-up per call.
     fn = np.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5])
     cmax = max(ci[0], max(ci[1], ci[2]))
     mn = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     rate = 1.0 + mn * cmax + np.sqrt(fn * cmax)
-    h = min(0.05, 0.2 * rtol**0.2 / rate)
+    h = min(0.05, 2.0 * rtol**0.2 / rate)
     t = 0.0
     n_acc = 0
     n_rej = 0
@@ -1160,7 +1191,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 # Jo, Po: the orthonormal frame at the step's start. The step is counted with
                 # the reference S_ref built there (at >= 45 degrees from the plane in every
                 # principal angle) if the plane turns by less than ROT_MAX in the step.
-                rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ)
+                rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ, sR)
                 if not s_ref_ok:
                     # sine of the plane's least angle to the vertical {x = 0} at the step's
                     # start: sigma_min of the J block of the orthonormal frame (lower bound)
@@ -1168,6 +1199,12 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                     s_ref_ok = True
                     counted = False
                 far = np.arcsin(min(1.0, sin_v)) > ANGLE_SAFETY * np.arcsin(min(1.0, rot))
+                if far:
+                    # the bound compares end points only; a sign change of det J at the step's
+                    # end proves the plane met the vertical after all: count the step
+                    s_end = _det_sign_j(Jm, W)
+                    if s_end != 0 and s_end != s_j:
+                        far = False
                 if not far and rot > ROT_MAX:
                     # near the vertical the step is counted with a reference 45 degrees away:
                     # the plane must turn less than that
@@ -1348,7 +1385,9 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
     """Verdict, tip pose and centre line at t_nodes for each row of A (FREECONF's pass).
 
     The screening pass (no pose) settles most unstable points; the others are integrated with
-    the pose and the full count. status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
+    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
+    alone decides (the same verdicts; faster where most points are stable, as along a motion
+    between valid states). status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
     conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
@@ -1368,8 +1407,11 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
             status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3, OPT_VERDICT | OPT_SCREEN_ONLY,
-                       t_none, 0, 1, y_end, y_none, info, no_conj)
+        st = STABLE
+        if screen_rtol > 0.0:
+            st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3,
+                           OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info,
+                           no_conj)
         if st != UNSTABLE:
             st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_nodes, I_P, I_P + 3,
                            y_end, buf, info, no_conj)
