@@ -74,8 +74,8 @@ class FreeConf:
             kappa = float(np.max(curvature_bound(self.rod.stiffness, A), initial=0.0))
         return max(self.n_nodes, self.collision.nodes_for(kappa))
 
-    def _shape(self, A):
-        return self.rod.shapes(A, self.nodes_for(A))
+    def _shape(self, A, screen: bool = True):
+        return self.rod.shapes(A, self.nodes_for(A), screen=screen)
 
     def check(self, a) -> FreeConfResult:
         """FREECONF(a) -> (ok, tip, reason) for one chart point."""
@@ -101,11 +101,15 @@ class FreeConf:
                 return FreeConfResult(False, tips[0], why)
         return FreeConfResult(True, tips[0], "valid")
 
-    def check_batch(self, A) -> tuple[np.ndarray, np.ndarray]:
-        """Valid flags (k,) and tips (k, 4, 4) (zeros where unstable) for (k, 6) points."""
+    def check_batch(self, A, screen: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Valid flags (k,) and tips (k, 4, 4) (zeros where unstable) for (k, 6) points.
+
+        ``screen=False`` for points that are expected to be valid (a motion between valid
+        states): the verdict skips its screening pass (``Rod.shapes``).
+        """
         A, _ = as_chart_points(A)
         # the chart test, then the verdict (the cheapest tests first) run in one kernel call
-        ok, _, tips, pos = self._shape(A)
+        ok, _, tips, pos = self._shape(A, screen)
         if self.collision is not None and ok.any():
             idx = np.flatnonzero(ok)
             ok[idx] = ~self.collision.collides_batch(pos[idx])

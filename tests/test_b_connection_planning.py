@@ -114,7 +114,7 @@ class _Fence:
         self.fc, self.a4_max = freeconf, a4_max
         self.n_nodes = freeconf.n_nodes
 
-    def check_batch(self, A):
+    def check_batch(self, A, screen=True):
         ok, tips = self.fc.check_batch(A)
         return ok & (np.asarray(A)[:, 3] <= self.a4_max), tips
 

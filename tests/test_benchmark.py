@@ -187,11 +187,11 @@ def test_exception_in_callback_is_raised(figure1, monkeypatch):
     original = FreeConf.check_batch
     seen = []
 
-    def flaky(self, A):
+    def flaky(self, A, screen=True):
         if len(A) == SAMPLE_BATCH:  # PRM's valid-state sampler, inside its first run
             seen.append(len(A))
             raise _Boom("raised inside a validity callback")
-        return original(self, A)
+        return original(self, A, screen)
 
     monkeypatch.setattr(FreeConf, "check_batch", flaky)
     with pytest.raises(_Boom, match="inside a validity callback"):

@@ -103,6 +103,22 @@ def test_batch_single_and_is_valid_agree():
     assert ok.sum() >= 5 and (~ok).sum() >= 20
 
 
+@pytest.mark.parametrize("c", [(1.0, 1.0, 1.0), (2.0, 1.0, 1.0)])
+def test_verdict_without_screening_is_the_same(c):
+    """The motion validator skips the verdict's screening pass (Rod.shapes(screen=False)):
+    the full count alone must give the same verdicts, and the same shapes where stable."""
+    rod = rodplan.Rod(c, 0.01, 1.0)
+    rng = np.random.default_rng(3)
+    A = np.concatenate([box_samples(rng, 1500), stable_box_samples(rod, rng, 40)])
+    s1, f1, t1, p1 = rod.shapes(A, 9, screen=True)
+    s2, f2, t2, p2 = rod.shapes(A, 9, screen=False)
+    np.testing.assert_array_equal(s1, s2)
+    assert s1.sum() >= 40
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(p1, p2)
+    np.testing.assert_array_equal(np.isinf(f1), np.isinf(f2))
+
+
 def test_without_a_checker_freeconf_is_stability():
     rod = rodplan.Rod((1, 1, 1), 0.0, 1.0)
     A = box_samples(np.random.default_rng(2), 300)

@@ -71,7 +71,7 @@ class _TableFreeConf:
         self.valid = valid
         self.n_nodes = 2
 
-    def check_batch(self, A):
+    def check_batch(self, A, screen=True):
         A = np.asarray(A)
         return self.valid(A[:, 0]), np.zeros((len(A), 4, 4))
 
@@ -215,11 +215,11 @@ def test_exception_in_callback_is_raised_unchanged(figure1, monkeypatch):
     calls = {"n": 0}
     original = FreeConf.check_batch
 
-    def flaky(self, A):
+    def flaky(self, A, screen=True):
         calls["n"] += 1
         if calls["n"] > 3:
             raise _Boom("raised inside a validity callback")
-        return original(self, A)
+        return original(self, A, screen)
 
     monkeypatch.setattr(FreeConf, "check_batch", flaky)
     for name in ("PRM", "RRTConnect", "KPIECE1"):

@@ -295,8 +295,13 @@ class Rod:
 
         return equilibria_at(self, tip, count=count, rng=rng)
 
-    def shapes(self, A, n: int, rtol: float = VERDICT_RTOL):
+    def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
+
+        ``screen=False`` skips the loose screening pass of the verdict (kernel.verdict): the
+        verdicts are the same, decided by the full count alone, which is faster where most
+        points are stable (along a motion between two valid states) and slower where most are
+        not (uniform samples of the box).
 
         Returns (stable (k,), s_first (k,), tips (k, 4, 4), positions (k, n, 3)); tips and
         positions are filled only for stable points (identity and zeros elsewhere); s_first is
@@ -313,7 +318,8 @@ class Rod:
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
         r = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               rtol * 1e-3, SCREEN_RTOL, t_nodes, stable, s_first, tips, pos)
+                               rtol * 1e-3, SCREEN_RTOL if screen else 0.0, t_nodes, stable,
+                               s_first, tips, pos)
         self._raise_for(A, r)
         return stable, s_first, tips, pos
 

@@ -55,6 +55,9 @@ from .space import set_state, to_array
 
 #: the motion-check resolution of the paper's rod (module docstring)
 DEFAULT_RESOLUTION = A_RESOLUTION
+#: the points of a motion are checked without the verdict's screening pass (Rod.shapes):
+#: between two valid states most of them are stable, where screening only costs time
+MOTION_SCREEN = False
 #: every stride-th point of a segment is checked in the first batch
 DEFAULT_STRIDE = 4
 #: uniform samples checked per batch by the valid-state sampler
@@ -91,10 +94,11 @@ class Checker:
         #: called after every FREECONF batch (plan() reports progress from it)
         self.on_batch: Callable[[], None] | None = None
 
-    def check(self, A: np.ndarray) -> np.ndarray:
-        """FREECONF of (k, 6) points -> ok (k,), counted and timed."""
+    def check(self, A: np.ndarray, screen: bool = True) -> np.ndarray:
+        """FREECONF of (k, 6) points -> ok (k,), counted and timed (``screen``: see
+        ``FreeConf.check_batch``; False for the points of a motion)."""
         t0 = time.perf_counter()
-        ok, _ = self.freeconf.check_batch(A)
+        ok, _ = self.freeconf.check_batch(A, screen=screen)
         self.seconds += time.perf_counter() - t0
         self.checks += len(A)
         self.batches += 1
@@ -121,18 +125,18 @@ class Checker:
         """
         n = len(P)
         if self.stride == 1 or n <= self.stride:
-            ok = self.check(P)
+            ok = self.check(P, MOTION_SCREEN)
             bad = np.flatnonzero(~ok)
             return int(bad[0]) if len(bad) else -1
         coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
-        ok = self.check(P[coarse])
+        ok = self.check(P[coarse], MOTION_SCREEN)
         bad = np.flatnonzero(~ok)
         if len(bad) and not need_first:
             return int(coarse[bad[0]])
         end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
         rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
         if len(rest):
-            ok_rest = self.check(P[rest])
+            ok_rest = self.check(P[rest], MOTION_SCREEN)
             bad_rest = np.flatnonzero(~ok_rest)
             if len(bad_rest):
                 return int(rest[bad_rest[0]])
