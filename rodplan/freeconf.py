@@ -28,7 +28,7 @@ import numpy as np
 from .collision.sampling import curvature_bound
 from .errors import InvalidInputError
 from .mechanics import Rod
-from .mechanics.rod import CHART_TOL, as_chart_points
+from .mechanics.rod import CHART_TOL, as_chart_points, points_fast
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,7 @@ class FreeConf:
         ``screen=False`` for points that are expected to be valid (a motion between valid
         states): the verdict skips its screening pass (``Rod.shapes``).
         """
-        A, _ = as_chart_points(A)
+        A = points_fast(A)  # the shape here, finiteness in the kernel call (named there)
         # the chart test, then the verdict (the cheapest tests first) run in one kernel call
         ok, _, tips, pos = self._shape(A, screen)
         if self.collision is not None and ok.any():

@@ -172,6 +172,15 @@ def self_collision_batch(P, gap, thr, out):
 
 
 @_jit
+def fold_or_self_batch(P, gap, thr, fold_lim, out):
+    """out[k] = centre line P[k] folds (a turning angle > fold_lim between consecutive
+    segments, see max_turning) or collides with itself (self_collision): FREECONF's
+    self-collision test of a batch in one call."""
+    for k in range(P.shape[0]):
+        out[k] = max_turning(P[k])[0] > fold_lim or self_collision(P[k], gap, thr)[0]
+
+
+@_jit
 def _dist2(P, i, j):
     return (P[i, 0] - P[j, 0]) ** 2 + (P[i, 1] - P[j, 1]) ** 2 + (P[i, 2] - P[j, 2]) ** 2
 

@@ -86,7 +86,7 @@ def as_chart_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
     return np.ascontiguousarray(arr), single
 
 
-def _points_fast(A, name: str = "a") -> np.ndarray:
+def points_fast(A, name: str = "a") -> np.ndarray:
     """(6,) or (k, 6) -> (k, 6) float array with the shape checked (finiteness is checked by
     the kernel call that follows; as_chart_points gives the full error message)."""
     arr = A if type(A) is np.ndarray and A.dtype == np.float64 else None
@@ -156,7 +156,7 @@ class Rod:
         The first conjugate point is the end of the integration step it was found in (within
         about 0.02 of the length).
         """
-        A = _points_fast(A)
+        A = points_fast(A)
         k = len(A)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
@@ -307,7 +307,7 @@ class Rod:
         positions are filled only for stable points (identity and zeros elsewhere); s_first is
         0 outside the chart.
         """
-        A = _points_fast(A)
+        A = points_fast(A)
         n = int(n)
         t_nodes = self._nodes.get(n)
         if t_nodes is None:
