@@ -92,6 +92,34 @@ def test_first_invalid_matches_brute_force(stride):
         assert (j < 0) == (expect < 0) and (j < 0 or bad[j])
 
 
+def test_motion_points_screen_only_while_mostly_invalid():
+    """Motion points skip the verdict's screening pass while most recent ones were valid
+    (validity.MOTION_SCREEN_BELOW, a moving average of weight MOTION_EMA per batch)."""
+    from rodplan.planning.validity import MOTION_EMA, MOTION_SCREEN_BELOW
+
+    seen = []
+
+    class Recorder(_TableFreeConf):
+        def check_batch(self, A, screen=True):
+            seen.append(screen)
+            return super().check_batch(A)
+
+    c = Checker(Recorder(lambda x: x < 0.5), 1.0, stride=1)
+    good, bad = np.zeros((4, 6)), np.ones((4, 6))
+    c.first_invalid(good, need_first=True)
+    assert seen == [False]  # a fresh checker expects valid motions
+    share, k = 1.0, 0
+    while share >= MOTION_SCREEN_BELOW:  # all-invalid batches pull the average down
+        c.first_invalid(bad, need_first=True)
+        share -= MOTION_EMA * share
+        k += 1
+    assert seen[1:] == [False] * k and c.motion_valid_share == pytest.approx(share)
+    c.first_invalid(bad, need_first=True)
+    assert seen[-1] is True
+    c.check(good)  # a state check (not a motion) always screens and leaves the average alone
+    assert seen[-1] is True and c.motion_valid_share == pytest.approx(share * (1 - MOTION_EMA))
+
+
 def test_segment_spacing_and_last_valid():
     # valid iff x < 3.3: the segment from x = 0 to x = 10 at resolution 0.5 has points
     # t = j / 20, x = j / 2; the first invalid is x = 3.5 (j = 7), the last valid t = 6 / 20

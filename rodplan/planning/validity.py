@@ -55,9 +55,14 @@ from .space import set_state, to_array
 
 #: the motion-check resolution of the paper's rod (module docstring)
 DEFAULT_RESOLUTION = A_RESOLUTION
-#: the points of a motion are checked without the verdict's screening pass (Rod.shapes):
-#: between two valid states most of them are stable, where screening only costs time
-MOTION_SCREEN = False
+#: The verdict's screening pass (Rod.shapes) settles an unstable point of the paper's box in
+#: about a quarter of the time of the full count alone (21 vs 79 us) and costs a stable point
+#: about 30 % more (81 vs 62 us), so it pays below a valid share of about 0.75. The points of a
+#: motion skip it while the valid share of recent motion points (a moving average, weight
+#: MOTION_EMA per batch) is at least MOTION_SCREEN_BELOW: motions between valid states (PRM's
+#: roadmap edges) are mostly valid, motions towards unchecked samples (RRT's) mostly not.
+MOTION_SCREEN_BELOW = 0.75
+MOTION_EMA = 0.1
 #: every stride-th point of a segment is checked in the first batch
 DEFAULT_STRIDE = 4
 #: uniform samples checked per batch by the valid-state sampler
@@ -87,6 +92,8 @@ class Checker:
         self.motions = 0
         self.valid_motions = 0
         self.seconds = 0.0
+        #: moving average of the valid share of motion points (decides their screening)
+        self.motion_valid_share = 1.0
         self.error: BaseException | None = None
         #: called once when a callback raises (plan() passes the termination condition's
         #: ``terminate``, so the planner stops without any Python in its termination test)
@@ -104,6 +111,13 @@ class Checker:
         self.batches += 1
         if self.on_batch is not None:
             self.on_batch()
+        return ok
+
+    def _check_motion_points(self, P: np.ndarray) -> np.ndarray:
+        """FREECONF of points of a motion, screening or not by the recent valid share."""
+        ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW)
+        if len(ok):
+            self.motion_valid_share += MOTION_EMA * (float(ok.mean()) - self.motion_valid_share)
         return ok
 
     def fail(self, error: BaseException) -> None:
@@ -125,18 +139,18 @@ class Checker:
         """
         n = len(P)
         if self.stride == 1 or n <= self.stride:
-            ok = self.check(P, MOTION_SCREEN)
+            ok = self._check_motion_points(P)
             bad = np.flatnonzero(~ok)
             return int(bad[0]) if len(bad) else -1
         coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
-        ok = self.check(P[coarse], MOTION_SCREEN)
+        ok = self._check_motion_points(P[coarse])
         bad = np.flatnonzero(~ok)
         if len(bad) and not need_first:
             return int(coarse[bad[0]])
         end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
         rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
         if len(rest):
-            ok_rest = self.check(P[rest], MOTION_SCREEN)
+            ok_rest = self._check_motion_points(P[rest])
             bad_rest = np.flatnonzero(~ok_rest)
             if len(bad_rest):
                 return int(rest[bad_rest[0]])
