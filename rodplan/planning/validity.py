@@ -8,7 +8,9 @@ sampler, all calling :class:`rodplan.freeconf.FreeConf` through one :class:`Chec
   j = 1..n, n = ceil(|a' - a| / resolution), so consecutive tested points are at most
   ``resolution`` apart in the chart (a itself is assumed valid, as OMPL does). The points of a
   segment go to FREECONF in batches: first every ``stride``-th point (and a'), then the rest,
-  so that a segment that fails somewhere usually fails on the first, cheaper batch.
+  so that a segment that fails somewhere usually fails on the first, cheaper batch. Motion
+  points skip the verdict's screening pass while recent motions were mostly valid
+  (``MOTION_SCREEN_BELOW``): the verdicts are the same, only the cost differs.
   With a ``lastValid`` pair (KPIECE1, SBL, LazyRRT, TRRT, EST and others) the first invalid
   point t_j is found, and ``lastValid.second = (j - 1) / n`` with the state there in
   ``lastValid.first``, as OMPL's DiscreteMotionValidator reports it.
