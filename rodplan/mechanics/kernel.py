@@ -643,7 +643,7 @@ def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn, L):
     holds however far Z_new is from orthonormal (the columns of a long step's frame skew: the
     smallest column norm, used here before, overstates sigma_min(Z_new) and so understated the
     turn). Returns inf if Gn is not numerically positive definite. W, C (6, 6) are scratch;
-    Gn receives Z_new^T Z_new (for _renormalize_gram); L (6, 6) its Cholesky factor.
+    Gn receives Z_new^T Z_new and L its Cholesky factor, which _renormalize_chol reuses.
     """
     for i in range(6):
         for j in range(6):
@@ -658,19 +658,8 @@ def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn, L):
                 v += Jm[k, i] * Jm[k, j] + Pm[k, i] * Pm[k, j]
             Gn[i, j] = v
             Gn[j, i] = v
-    for j in range(6):
-        d = Gn[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 1e-300:
-            return np.inf
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, 6):
-            v = Gn[i, j]
-            for k in range(j):
-                v -= L[i, k] * L[j, k]
-            L[i, j] = v / d
+    if not _cholesky(Gn, L):
+        return np.inf
     # E = C L^-T, row by row: L e_i^T = c_i^T (forward substitution), into W
     for i in range(6):
         for j in range(6):
@@ -691,43 +680,55 @@ def _plane_turn(Jo, Po, Jm, Pm, W, C, Gn, L):
 
 
 @_jit
-def _renormalize_gram(y, k0, Racc, Gn, L):
-    """Make the counting frame orthonormal from its Gram matrix Gn = Z^T Z = L L^T (Cholesky):
-    (M; J) <- (M; J) L^-T, so that Z <- Z L^-T, and Racc <- L^T Racc (see _renormalize).
-    Returns False (nothing changed) if Gn is not numerically positive definite."""
+def _cholesky(G, L):
+    """G = L L^T for a symmetric 6x6 G: L lower triangular (zeros above the diagonal).
+    Returns False if G is not numerically positive definite."""
     for j in range(6):
-        d = Gn[j, j]
+        d = G[j, j]
         for k in range(j):
             d -= L[j, k] * L[j, k]
-        if d <= 1e-300:
+        if not d > 1e-300:
             return False
         d = np.sqrt(d)
         L[j, j] = d
         for i in range(j + 1, 6):
-            v = Gn[i, j]
+            v = G[i, j]
             for k in range(j):
                 v -= L[i, k] * L[j, k]
             L[i, j] = v / d
         for i in range(j):
             L[i, j] = 0.0
-    # R = L^T (upper triangular): X R = B is solved row by row
+    return True
+
+
+@_jit
+def _apply_upper(y, k0, Racc, R, T):
+    """(M; J) <- (M; J) R^-1, k0 <- k0 R^-1 and Racc <- R Racc for an upper triangular R (the
+    change of frame of a renormalisation, see _renormalize). T (6, 6) is scratch."""
+    for base in (6, 42):
+        _right_solve_upper(y, base, R)
+        _right_solve_upper(k0, base, R)
+    for i in range(6):
+        for j in range(6):
+            v = 0.0
+            for k in range(i, 6):
+                v += R[i, k] * Racc[k, j]
+            T[i, j] = v
+    for i in range(6):
+        for j in range(6):
+            Racc[i, j] = T[i, j]
+
+
+@_jit
+def _renormalize_chol(y, k0, Racc, L, T):
+    """Make the counting frame orthonormal from the Cholesky factor L of its Gram matrix
+    Z^T Z = L L^T (left by _plane_turn): (M; J) <- (M; J) L^-T, so that Z <- Z L^-T, and
+    Racc <- L^T Racc (see _renormalize). L is overwritten by L^T; T (6, 6) is scratch."""
     for i in range(6):
         for j in range(i + 1, 6):
             L[i, j] = L[j, i]
             L[j, i] = 0.0
-    for base in (6, 42):
-        _right_solve_upper(y, base, L)
-        _right_solve_upper(k0, base, L)
-    for j in range(6):
-        for i in range(6):
-            v = 0.0
-            for k in range(i, 6):
-                v += L[i, k] * Racc[k, j]
-            Gn[i, j] = v
-    for i in range(6):
-        for j in range(6):
-            Racc[i, j] = Gn[i, j]
-    return True
+    _apply_upper(y, k0, Racc, L, T)
 
 
 @_jit
@@ -884,20 +885,7 @@ def _renormalize(y, k0, Racc, canonical, dsc, Y, R, T, Jt, Pt):
         R[j, j] = nrm
         for i in range(12):
             Y[i, j] /= nrm
-    # (M; J) <- (M; J) R^-1 and k0 <- k0 R^-1
-    for base in (6, 42):
-        _right_solve_upper(y, base, R)
-        _right_solve_upper(k0, base, R)
-    # Racc <- R Racc
-    for i in range(6):
-        for j in range(6):
-            v = 0.0
-            for k in range(i, 6):
-                v += R[i, k] * Racc[k, j]
-            T[i, j] = v
-    for i in range(6):
-        for j in range(6):
-            Racc[i, j] = T[i, j]
+    _apply_upper(y, k0, Racc, R, T)
 
 
 @_jit
@@ -1113,7 +1101,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 for i in range(6):
                     for j in range(6):
                         Jm[i, j] = ynew[42 + 6 * i + j]
-            else:
+            elif mode != M_COUNT:  # the counting mode takes the scaled frame below
                 _frame(ynew, Jm, Pm)
             if mode == M_TRUSTED and not _near_identity(Pm):
                 # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
@@ -1191,7 +1179,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 # Jo, Po: the orthonormal frame at the step's start. The step is counted with
                 # the reference S_ref built there (at >= 45 degrees from the plane in every
                 # principal angle) if the plane turns by less than ROT_MAX in the step.
-                rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ, sR)
+                rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ, sP)
                 if not s_ref_ok:
                     # sine of the plane's least angle to the vertical {x = 0} at the step's
                     # start: sigma_min of the J block of the orthonormal frame (lower bound)
@@ -1261,9 +1249,9 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
         n_acc += 1
         if mode == M_COUNT:
             # keep the canonical frame orthonormal while counting (module docstring), from the
-            # Gram matrix _plane_turn left in sJ (Gram-Schmidt if that fails)
-            if not _renormalize_gram(y, K[0], Racc, sJ, sP):
-                _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
+            # Cholesky factor of its Gram matrix that _plane_turn left in sP (an accepted step
+            # has one: where Gn is not positive definite the turn is inf and the step retried)
+            _renormalize_chol(y, K[0], Racc, sP, sJ)
             _frame_scaled(y, Jo, Po, dsc)
             s_ref_ok = False
         elif mode != M_TRUSTED and _frame_growth(y) > RENORM_MAX:
