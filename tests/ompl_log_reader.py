@@ -117,6 +117,19 @@ def _columns(c, table: str) -> list[str]:
     return [row[1] for row in c.fetchall()]
 
 
+def _read_properties(c, f, table: str, count: int, names: list[str]) -> None:
+    """Read ``count`` "<name words> <TYPE>" lines, adding each new column to ``table`` and its
+    name to ``names`` (as ompl_benchmark_statistics.py does for runs and progress)."""
+    have = _columns(c, table)
+    for _ in range(count):
+        words = f.next().split()
+        prop, kind = "_".join(words[:-1]), words[-1]
+        if prop not in have:
+            c.execute(f"ALTER TABLE {table} ADD {prop} {kind}")
+            have.append(prop)
+        names.append(prop)
+
+
 def _value(x: str):
     return None if not x or x in ("nan", "inf") else x
 
@@ -187,15 +200,8 @@ def read_log(text: str, conn: sqlite3.Connection | None = None) -> sqlite3.Conne
             planner_id = c.lastrowid
         else:
             planner_id = row[0]
-        have = _columns(c, "runs")
         names = ["experimentid", "plannerid"]
-        for _ in range(int(f.next().split()[0])):
-            words = f.next().split()
-            prop, kind = "_".join(words[:-1]), words[-1]
-            if prop not in have:
-                c.execute(f"ALTER TABLE runs ADD {prop} {kind}")
-                have.append(prop)
-            names.append(prop)
+        _read_properties(c, f, "runs", int(f.next().split()[0]), names)
         insert = f"INSERT INTO runs ({','.join(names)}) VALUES ({','.join('?' * len(names))})"
         run_ids = []
         for _ in range(int(f.next().split()[0])):
@@ -207,15 +213,8 @@ def read_log(text: str, conn: sqlite3.Connection | None = None) -> sqlite3.Conne
         line = f.next().strip()
         if line == ".":
             continue
-        have = _columns(c, "progress")
         names = ["runid"]
-        for _ in range(int(line.split()[0])):
-            words = f.next().split()
-            prop, kind = "_".join(words[:-1]), words[-1]
-            if prop not in have:
-                c.execute(f"ALTER TABLE progress ADD {prop} {kind}")
-                have.append(prop)
-            names.append(prop)
+        _read_properties(c, f, "progress", int(line.split()[0]), names)
         insert = (f"INSERT INTO progress ({','.join(names)}) VALUES "
                   f"({','.join('?' * len(names))})")
         for j in range(int(f.next().split()[0])):
