@@ -34,6 +34,12 @@ SUMMARY_FILE = "summary.json"
 CSV_HEADER = "s,waypoint,a1,a2,a3,a4,a5,a6"
 
 
+def csv_header(dim: int = 6) -> str:
+    """path.csv's header for a chart of dimension dim (3 for the planar rod: a1, a2, a3 =
+    m, f1, f2)."""
+    return "s,waypoint," + ",".join(f"a{i + 1}" for i in range(dim))
+
+
 def continuous_quaternions(R: np.ndarray) -> np.ndarray:
     """(k, 3, 3) rotations -> (k, 4) quaternions (x, y, z, w), each sign chosen so that
     consecutive quaternions have a non-negative dot product (no jumps from q to -q)."""
@@ -51,7 +57,7 @@ def _num(x) -> str:
 
 def path_csv(s: np.ndarray, is_waypoint: np.ndarray, A: np.ndarray) -> str:
     out = io.StringIO()
-    out.write(CSV_HEADER + "\n")
+    out.write(csv_header(np.shape(A)[1]) + "\n")
     for si, w, a in zip(s, is_waypoint, A, strict=True):
         out.write(f"{_num(si)},{int(bool(w))}," + ",".join(map(_num, a)) + "\n")
     return out.getvalue()
@@ -125,6 +131,7 @@ def summary(result, problem=None) -> dict:
             "radius": problem.rod.radius,
             "length": problem.rod.length,
             "obstacles": len(problem.obstacles),
+            "planar": getattr(problem, "dim", 6) == 3,
         }
     return _jsonable(d)
 

@@ -17,6 +17,7 @@ import numbers
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 import yaml
@@ -131,6 +132,9 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    #: coordinates of a chart point, of which the first n_moments are moments
+    dim: ClassVar[int] = 6
+    n_moments: ClassVar[int] = 3
 
     @cached_property
     def collision(self):
@@ -156,6 +160,10 @@ class Problem:
     def goals(self) -> np.ndarray:
         """(k + 1, 6): the via points, then the goal."""
         return np.vstack([self.via.reshape(-1, 6), self.goal[None, :]])
+
+    def tip_poses(self, A) -> np.ndarray:
+        """(k, 4, 4) tip poses in the base frame of chart points A (k, dim)."""
+        return self.rod.tip(A)
 
     def replace(self, **changes) -> Problem:
         """A copy with some fields changed (validated again)."""
@@ -207,7 +215,7 @@ def state_verdict(p: Problem, a) -> tuple[bool, str]:
     outside = np.flatnonzero(np.abs(a) > p.half_widths)
     if len(outside):
         i = int(outside[0])
-        key, bound = (("sampling.moment_max", p.moment_max) if i < 3
+        key, bound = (("sampling.moment_max", p.moment_max) if i < p.n_moments
                       else ("sampling.force_max", p.force_max))
         return False, f"a{i + 1} = {a[i]:g} lies outside the sampling box ({key} = {bound:g})"
     res = p.freeconf.check(a)
@@ -222,8 +230,8 @@ def state_verdict(p: Problem, a) -> tuple[bool, str]:
 
 def _check_state(p: Problem, key: str, a: np.ndarray) -> None:
     a = np.asarray(a, dtype=float)
-    if a.shape != (6,) or not np.all(np.isfinite(a)):
-        raise _fail(key, "must be 6 finite numbers", a)
+    if a.shape != (p.dim,) or not np.all(np.isfinite(a)):
+        raise _fail(key, f"must be {p.dim} finite numbers", a)
     ok, why = state_verdict(p, a)
     if not ok:
         raise _fail(key, f"not a valid configuration: {why}", a)
@@ -231,6 +239,10 @@ def _check_state(p: Problem, key: str, a: np.ndarray) -> None:
 
 def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool = True) -> Problem:
     """A validated Problem from the problem file's mapping (CONTRACT section 4)."""
+    from .planar_problem import is_planar, planar_problem_from_dict
+
+    if is_planar(data):  # the planar rod of paper section 3 (rodplan.planar_problem)
+        return planar_problem_from_dict(data, base_dir, check_states=check_states)
     top = _mapping(data, "")
     rod_d = _mapping(top["rod"], "rod")
     stiffness = _vector(rod_d["stiffness"], "rod.stiffness", 3)

@@ -41,7 +41,7 @@ from ..problem import RECHECK_RTOL, SEED_MAX, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
 from .registry import VALID_MILESTONES, make_planner
-from .space import make_space, make_state, path_to_array
+from .space import make_box_space, make_state, path_to_array
 from .validity import (
     BatchValidStateSampler,
     Checker,
@@ -131,7 +131,7 @@ class _Run:
         self.progress = progress
         kw = {} if stride is None else {"stride": stride}
         self.checker = Checker(problem.freeconf, resolution, **kw)
-        self.space = make_space(problem.moment_max, problem.force_max)
+        self.space = make_box_space(problem.half_widths)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker)
         self.local_connection = problem.local_connection
@@ -367,7 +367,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     result.waypoints = W
     result.path, result.is_waypoint = A, flags
     result.s, result.path_length_a = arclength(A)
-    result.tips = problem.rod.tip(A)
+    result.tips = problem.tip_poses(A)
     result.gripper = problem.base_pose[None, :, :] @ result.tips
     R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
     result.positions = pos @ R.T + t

@@ -87,6 +87,8 @@ class Checker:
         if not (resolution > 0 and math.isfinite(resolution)):
             raise ValueError(f"`resolution` must be a finite number > 0, got {resolution!r}")
         self.freeconf = freeconf
+        #: the chart's dimension (6; 3 for the planar rod)
+        self.dim = int(getattr(freeconf, "dim", 6))
         self.resolution = float(resolution)
         self.stride = max(1, int(stride))
         self.checks = 0
@@ -189,7 +191,7 @@ class StateValidity(ob.StateValidityChecker):
         self.checker = checker
 
     def _is_valid(self, state) -> bool:
-        return bool(self.checker.check(to_array(state)[None, :])[0])
+        return bool(self.checker.check(to_array(state, self.checker.dim)[None, :])[0])
 
     def isValid(self, state):  # noqa: N802 - OMPL's name
         return _guarded(self.checker, self._is_valid, state)
@@ -203,7 +205,7 @@ class StraightLineMotion(ob.MotionValidator):
         self.checker = checker
 
     def _check(self, s1, s2, last_valid) -> bool:
-        a0, a1 = to_array(s1), to_array(s2)
+        a0, a1 = to_array(s1, self.checker.dim), to_array(s2, self.checker.dim)
         ok, t = self.checker.motion(a0, a1, need_first=last_valid is not None)
         if not ok and last_valid is not None:
             if last_valid.first is not None:
@@ -236,7 +238,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
                 break
-            A = self.rng.uniform(-self.h, self.h, size=(SAMPLE_BATCH, 6))
+            A = self.rng.uniform(-self.h, self.h, size=(SAMPLE_BATCH, len(self.h)))
             self.queue.extend(A[self.checker.check(A)])
         if not self.queue:
             return False
@@ -244,12 +246,12 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         return True
 
     def _sample_near(self, state, near, distance) -> bool:
-        c = to_array(near)
+        c = to_array(near, len(self.h))
         lo = np.maximum(c - distance, -self.h)
         hi = np.minimum(c + distance, self.h)
         k = 4
         for _ in range(4):  # 4, 16, 64, 256 candidates
-            A = self.rng.uniform(lo, hi, size=(k, 6))
+            A = self.rng.uniform(lo, hi, size=(k, len(self.h)))
             ok = self.checker.check(A)
             if np.any(ok):
                 set_state(state, A[int(np.argmax(ok))])
