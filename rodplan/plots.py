@@ -35,6 +35,11 @@ class PlanOutput:
     radius: float = 0.0
     bounds: tuple[float, float] | None = None
 
+    @property
+    def planar(self) -> bool:
+        """A plan of the planar rod (chart points (m, f1, f2)): drawn in 2-D."""
+        return self.a.shape[1] == 3
+
 
 def load_plan_output(out_dir: str) -> PlanOutput:
     """Read and cross-check an output directory; one-line InvalidInputError if it is not whole."""
@@ -49,7 +54,7 @@ def load_plan_output(out_dir: str) -> PlanOutput:
             summary = json.load(f)
         with open(os.path.join(out_dir, "path.csv")) as f:
             header = f.readline().strip()
-        if header != "s,waypoint,a1,a2,a3,a4,a5,a6":
+        if header not in ("s,waypoint,a1,a2,a3,a4,a5,a6", "s,waypoint,a1,a2,a3"):
             raise ValueError(f"path.csv has header {header!r}")
         P = np.loadtxt(os.path.join(out_dir, "path.csv"), delimiter=",", skiprows=1, ndmin=2)
         G = np.loadtxt(os.path.join(out_dir, "gripper.tum"), comments="#", ndmin=2)
@@ -61,12 +66,13 @@ def load_plan_output(out_dir: str) -> PlanOutput:
             f"`{out_dir}` is not a readable output of `rodplan plan`: {msg}"
         ) from None
     k = len(P)
-    if P.shape[1] != 8 or G.shape != (k, 8) or pos.ndim != 3 or pos.shape[0] != k or k < 1:
+    dim = len(header.split(",")) - 2
+    if P.shape[1] != dim + 2 or G.shape != (k, 8) or pos.ndim != 3 or pos.shape[0] != k or k < 1:
         raise InvalidInputError(
             f"`{out_dir}` is inconsistent: path.csv has {k} rows, gripper.tum {len(G)}, "
             f"shapes.npz {pos.shape[0] if pos.ndim == 3 else '?'} shapes (half-written?)"
         )
-    out = PlanOutput(out_dir=out_dir, s=P[:, 0], waypoint=P[:, 1] > 0.5, a=P[:, 2:8],
+    out = PlanOutput(out_dir=out_dir, s=P[:, 0], waypoint=P[:, 1] > 0.5, a=P[:, 2:],
                      gripper=G[:, 1:8], positions=pos, summary=summary)
     prob = summary.get("problem", {})
     path = prob.get("file_abs") or prob.get("file") if isinstance(prob, dict) else None
@@ -273,6 +279,10 @@ def frame_indices(out: PlanOutput, count: int) -> np.ndarray:
 
 def storyboard(out: PlanOutput, path: str, rows: int = 3, cols: int = 4) -> str:
     """A grid of frames along the path, written to ``path`` (PNG), whole or not at all."""
+    if out.planar:
+        from .plots_planar import storyboard as storyboard_2d
+
+        return storyboard_2d(out, path, rows, cols)
     plt = _mpl()
     centre, half = _scene_limits(out)
     fig = plt.figure(figsize=(3.2 * cols, 3.1 * rows))
@@ -292,9 +302,12 @@ def chart_plot(out: PlanOutput, path: str) -> str:
     """Moments and forces along the path in the chart, with the sampling bounds."""
     plt = _mpl()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
-    for i in range(3):
-        ax1.plot(out.s, out.a[:, i], label=f"m{i + 1} (a{i + 1})")
-        ax2.plot(out.s, out.a[:, 3 + i], label=f"f{i + 1} (a{i + 4})")
+    labels = (["m (a1)"], ["f1 (a2)", "f2 (a3)"]) if out.planar else (
+        [f"m{i + 1} (a{i + 1})" for i in range(3)], [f"f{i + 1} (a{i + 4})" for i in range(3)])
+    for i, lab in enumerate(labels[0]):
+        ax1.plot(out.s, out.a[:, i], label=lab)
+    for i, lab in enumerate(labels[1]):
+        ax2.plot(out.s, out.a[:, len(labels[0]) + i], label=lab)
     for ax, idx in ((ax1, 0), (ax2, 1)):
         if out.bounds is not None:
             b = out.bounds[idx]
@@ -323,14 +336,21 @@ def animation(out: PlanOutput, path: str, frames: int = 60, fps: int = 15) -> st
                                 "(use a .gif name)")
     if ext not in (".gif", ".mp4"):
         raise InvalidInputError(f"`{path}`: the animation must be a .gif or .mp4 file")
-    centre, half = _scene_limits(out)
+    if out.planar:
+        from . import plots_planar
+
+        centre, half = plots_planar.scene_limits(out)
+        draw = plots_planar.draw_state
+    else:
+        centre, half = _scene_limits(out)
+        draw = draw_state
     fig = plt.figure(figsize=(5, 5))
-    ax = fig.add_subplot(111, projection="3d")
+    ax = fig.add_subplot(111) if out.planar else fig.add_subplot(111, projection="3d")
     idx = frame_indices(out, min(frames, len(out.s)))
 
     def update(i):
         ax.cla()
-        draw_state(ax, out, int(idx[i]), centre, half)
+        draw(ax, out, int(idx[i]), centre, half)
         ax.set_title(f"s = {out.s[idx[i]]:.2f}")
         return []
 
