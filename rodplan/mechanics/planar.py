@@ -261,6 +261,11 @@ class PlanarRod:
             conjugate_points=tuple(float(x) * L for x in conj[: min(n_conj, len(conj))]),
         )
 
+    def equilibria_at(self, tip, count: int = 8, rng=None) -> np.ndarray:
+        """Distinct stable equilibria with tip pose ``tip`` = (x, y, theta): (k, 3), k <= count
+        (:func:`planar_equilibria_at`)."""
+        return planar_equilibria_at(self, tip, count=count, rng=rng)
+
     def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics for (k, 3) points, in the 3-D rod's format: (stable (k,),
         s_first (k,), tips (k, 4, 4), positions (k, n, 3) in the plane z = 0); tips and
@@ -276,3 +281,53 @@ class PlanarRod:
         q[:, 2] = states[:, -1, _pk.I_Q + 2]
         tips = pose_matrix(q)
         return stable, s_first, tips, pos
+
+
+def _tip_residual(q: np.ndarray, target: np.ndarray) -> np.ndarray:
+    r = q - target
+    r[..., 2] = np.angle(np.exp(1j * r[..., 2]))  # the angle's difference, wrapped
+    return r
+
+
+def planar_equilibria_at(rod: PlanarRod, tip, count: int = 8, rng=None, starts: int = 200,
+                         max_iter: int = 60, tip_tol: float = 1e-9) -> np.ndarray:
+    """Distinct stable equilibria whose tip is ``tip`` = (x, y, theta): a (k, 3) array.
+
+    Damped Newton steps on tip(a) = b with d tip / d a, from stable starts drawn in the box
+    |m| <= 2 pi c / L, |f| <= 100 c / L^2; a step is accepted only if the residual falls and
+    the new point is stable, so every iterate stays in the stable set (as for the 3-D rod's
+    ``equilibria_at``). Solutions closer than 1e-6 (relative) are merged.
+    """
+    target = np.asarray(tip, float).reshape(3)
+    rng = np.random.default_rng(rng)
+    c, L = rod.stiffness, rod.length
+    box = np.array([2 * np.pi * c / L, 100 * c / L**2, 100 * c / L**2])
+    A = rng.uniform(-box, box, size=(starts, 3))
+    A = A[rod.is_stable(A)]
+    found: list[np.ndarray] = []
+    for a in A:
+        q, D = rod._tip_and_jacobian(a)
+        r = _tip_residual(q, target)
+        lam = 1e-3
+        for _ in range(max_iter):
+            if np.linalg.norm(r) < tip_tol:
+                break
+            H = D.T @ D
+            step = -np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), D.T @ r)
+            a_new = a + step
+            if rod.is_stable(a_new):
+                q_new, D_new = rod._tip_and_jacobian(a_new)
+                r_new = _tip_residual(q_new, target)
+                if np.linalg.norm(r_new) < np.linalg.norm(r):
+                    a, q, D, r = a_new, q_new, D_new, r_new
+                    lam = max(lam / 10, 1e-12)
+                    continue
+            lam *= 10
+            if lam > 1e8:
+                break
+        if np.linalg.norm(r) < tip_tol and not any(
+                np.linalg.norm(a - b) <= 1e-6 * (1 + np.linalg.norm(b)) for b in found):
+            found.append(a)
+            if len(found) >= count:
+                break
+    return np.array(found).reshape(-1, 3)

@@ -81,7 +81,7 @@ OPT_FULL = 8  # integrate to t = 1 past conjugate points, counting them all
 #: a tracked phase may move at most this much (radians) per step (module docstring)
 ROT_MAX = 0.3
 #: the smallest step the verdict may ask for before it gives up (FAILED)
-H_MIN = 1e-10
+H_MIN = 1e-8
 MAX_STEPS = 100000
 
 #: the columns of (M; J) are made orthonormal again when one grows past this (verdict only)
@@ -471,6 +471,8 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     n_rej += 1
                     if h < H_MIN:
                         info[0] = t
+                        info[1] = n_acc
+                        info[2] = n_rej
                         return FAILED
                     continue
                 for i in range(3):
@@ -498,6 +500,8 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     n_rej += 1
                     if h < H_MIN:
                         info[0] = t
+                        info[1] = n_acc
+                        info[2] = n_rej
                         return FAILED
                     continue
                 c_old = _count(Phi)
@@ -602,6 +606,13 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
             s_first[p] = 0.0
             continue
         st = integrate(a, k, rtol, atol, OPT_VERDICT, t_nodes, yo, y_end, info, conj)
+        tighter = 1.0
+        while st == FAILED and tighter > 1e-5:
+            # the phase tracking could not settle a step (the integration error at this
+            # tolerance moves a phase against the theory's direction): again, more accurately
+            tighter *= 1e-2
+            st = integrate(a, k, rtol * tighter, atol * tighter, OPT_VERDICT, t_nodes, yo,
+                           y_end, info, conj)
         if st == FAILED:
             return p
         stable[p] = st == STABLE
