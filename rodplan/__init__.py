@@ -21,6 +21,8 @@ from .errors import (
 )
 from .mechanics import Equilibrium as Equilibrium
 from .mechanics import Rod as Rod
+from .mechanics.planar import PlanarEquilibrium as PlanarEquilibrium
+from .mechanics.planar import PlanarRod as PlanarRod
 
 __version__ = "0.1.0"
 
@@ -28,6 +30,8 @@ __all__ = [
     "Equilibrium",
     "IntegrationError",
     "InvalidInputError",
+    "PlanarEquilibrium",
+    "PlanarRod",
     "PlanningError",
     "ProblemError",
     "Rod",

@@ -18,12 +18,12 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from planar_discrete import DiscreteRod as PlanarDiscrete
+from planar_discrete import continuous_shape
 from scipy.optimize import brentq
 from scipy.special import ellipeinc, ellipj
 
 import rodplan
-from planar_discrete import DiscreteRod as PlanarDiscrete
-from planar_discrete import continuous_shape
 from rodplan.cli import main
 from rodplan.mechanics import planar_kernel as pk
 from rodplan.mechanics.planar import PlanarRod
@@ -289,8 +289,8 @@ def test_planar_obstacle_distances_against_dense_sampling():
 
 
 def test_planar_self_collision_and_obstacle_reasons():
-    from rodplan.planar_problem import PlanarFreeConf
     from rodplan.collision import planar as cp
+    from rodplan.planar_problem import PlanarFreeConf
 
     rod = PlanarRod(stiffness=1.0, radius=0.02)
     # a full loop (m = 2 pi + a little: the rod crosses itself near the base)
