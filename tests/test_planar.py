@@ -105,7 +105,9 @@ def test_straight_rod_buckles_at_the_clamped_clamped_euler_load(c):
         expected = [x / omega for x in (2 * math.pi, _second_clamped_root()) if x / omega <= 1]
         assert st == pk.UNSTABLE
         assert len(conj) >= len(expected)
-        assert np.abs(conj[: len(expected)] - expected).max() < 1e-5
+        # located to 1e-4 here: the axial direction's eigenvalue sits at -1 throughout, next
+        # to the crossing one, where the closed-form eigenvalues lose digits
+        assert np.abs(conj[: len(expected)] - expected).max() < 1e-4
     rod = PlanarRod(stiffness=c)
     assert not rod.in_chart([0.0, -10.0, 0.0]) and not rod.is_stable([0.0, -10.0, 0.0])
 
@@ -150,10 +152,17 @@ def test_3d_kernel_agrees_on_planar_shapes():
 def test_tip_jacobian_against_finite_differences():
     rod = PlanarRod(stiffness=1.5, length=0.8)
     rng = np.random.default_rng(2)
-    for a in rng.uniform(-1, 1, (5, 3)) * [5.0, 60.0, 60.0]:
-        D = rod.equilibrium(a).jacobian
+    cases = [(rod, a) for a in rng.uniform(-1, 1, (5, 3)) * [5.0, 60.0, 60.0]]
+    # a point whose columns of (M; J) grow past RENORM_MAX: the verdict's renormalised frame
+    # is turned back into the Jacobian at the end
+    big = np.array([0.5, 300.0, 10.0])
+    _, _, _, ye = _kernel(big, 1.0, opts=0)
+    assert np.abs(ye[pk.I_M:pk.I_Q]).max() > pk.RENORM_MAX
+    cases.append((PlanarRod(), big))
+    for r, a in cases:
+        D = r.equilibrium(a).jacobian
         h = 1e-5 * np.array([1.0, 10.0, 10.0])
-        fd = np.column_stack([(rod.tip(a + h[j] * np.eye(3)[j]) - rod.tip(a - h[j] * np.eye(3)[j]))
+        fd = np.column_stack([(r.tip(a + h[j] * np.eye(3)[j]) - r.tip(a - h[j] * np.eye(3)[j]))
                               / (2 * h[j]) for j in range(3)])
         assert np.abs(fd - D).max() < 1e-6 * (1 + np.abs(D).max())
 

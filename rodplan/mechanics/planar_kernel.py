@@ -466,7 +466,10 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
             if not started:
                 # P near I at the step's end: no conjugate point yet (module docstring)
                 phases(ynew, k, dr, dt, ph)
-                if _p_far_from_identity(ynew, k) or ph[0] <= 0.0:
+                for i in range(3):  # a phase at pi to round-off (a straight rod's axial
+                    if ph[i] < -np.pi + 1e-9:  # direction) is at pi, not past it
+                        ph[i] = np.pi
+                if _p_far_from_identity(ynew, k) or min(ph[0], min(ph[1], ph[2])) <= 0.0:
                     h *= 0.5
                     n_rej += 1
                     if h < H_MIN:
