@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import checks
 from .connect import a_line, b_connect, default_resolution, distance_b
 from .errors import InvalidInputError
 from .freeconf import FreeConf
@@ -256,18 +257,9 @@ def _run_chunk(task) -> tuple[np.ndarray, np.ndarray]:
 
 def check_settings(pairs, stiffness, radius) -> tuple[int, tuple, float]:
     """Validated (pairs, stiffness, radius); InvalidInputError naming the bad one."""
-    try:
-        n = int(pairs)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`pairs` must be an integer >= 1, got {pairs!r}") from None
-    if n != pairs or n < 1:
-        raise InvalidInputError(f"`pairs` must be an integer >= 1, got {pairs!r}")
-    c = np.asarray(stiffness, dtype=float) if np.ndim(stiffness) == 1 else None
-    if c is None or c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
-        raise InvalidInputError(f"`stiffness` must be three finite numbers > 0, got {stiffness!r}")
-    r = float(radius)
-    if not (np.isfinite(r) and r >= 0):
-        raise InvalidInputError(f"`radius` must be a finite number >= 0, got {radius!r}")
+    n = checks.integer(pairs, "`pairs`", low=1)
+    c = checks.stiffness(stiffness, "`stiffness`")
+    r = checks.number(radius, "`radius`", strict=False)
     return n, tuple(float(x) for x in c), r
 
 
@@ -278,15 +270,14 @@ def run_connection(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
     """Run the experiment (module docstring) on ``processes`` processes (default: the
     machine's cores, at most 2; 1 runs in this process). Progress goes to stderr."""
     pairs, stiffness, radius = check_settings(pairs, stiffness, radius)
+    seed = checks.seed(seed, "`seed`")
     box = box or Box()
     rod = Rod(stiffness, radius, length)
-    resolution = default_resolution(rod) if resolution is None else float(resolution)
-    if not resolution > 0:
-        raise InvalidInputError(f"`resolution` must be a number > 0, got {resolution!r}")
-    processes = int(processes or min(2, os.cpu_count() or 1))
-    if processes < 1:
-        raise InvalidInputError(f"`processes` must be >= 1, got {processes}")
-    tasks = [(int(seed), k, min(CHUNK, pairs - k * CHUNK))
+    resolution = (default_resolution(rod) if resolution is None
+                  else checks.number(resolution, "`resolution`"))
+    processes = (min(2, os.cpu_count() or 1) if processes is None
+                 else checks.integer(processes, "`processes`", low=1))
+    tasks = [(seed, k, min(CHUNK, pairs - k * CHUNK))
              for k in range((pairs + CHUNK - 1) // CHUNK)]
     processes = min(processes, len(tasks))
     init = (stiffness, radius, length, resolution, box)

@@ -5,7 +5,7 @@ stiffness, and a start, goal or via point that is outside the sampling box or th
 unstable or in collision all raise :class:`~rodplan.errors.ProblemError` with one line that
 names the key and the value found, e.g.::
 
-    rod.stiffness: must be three numbers > 0, got [1.0, -1.0, 1.0]
+    rod.stiffness: must be three finite numbers > 0, got [1.0, -1.0, 1.0]
     goal: not a valid configuration: unstable at t = 0.6311 (conjugate point, Theorem 7); got [...]
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -21,6 +20,8 @@ from functools import cached_property
 import numpy as np
 import yaml
 
+from . import checks
+from .checks import SEED_MAX as SEED_MAX
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
@@ -29,9 +30,6 @@ from .mechanics import Rod
 LOCAL_CONNECTIONS = ("A", "B")
 DEFAULT_PLANNER = "PRM"
 DEFAULT_TIME_LIMIT = 10.0
-#: seeds must fit OMPL's 32-bit seed (plan() passes seed + 1, as OMPL ignores 0)
-SEED_MAX = 2**32 - 2
-
 #: integration tolerance of the stricter stability check of start, goal, via points and every
 #: output state: FREECONF uses the kernel's faster VERDICT_RTOL = 1e-4, which misses a close
 #: pair of conjugate points in about 1 of 500 stable samples of the paper's box; 1e-6 finds
@@ -53,31 +51,17 @@ _REQUIRED = {
 }
 
 
-def _show(value, limit: int = 80) -> str:
-    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _fail(key: str, what: str, value) -> ProblemError:
-    return ProblemError(f"{key}: {what}, got {_show(value)}")
+    return checks.fail(key, what, value, ProblemError)
 
 
-def _is_real(x) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, bool)
-
-
-def _number(value, key: str, *, lower: float = 0.0, strict: bool = True) -> float:
-    bound = f"> {lower:g}" if strict else f">= {lower:g}"
-    if not _is_real(value) or not math.isfinite(value) or (
-        value <= lower if strict else value < lower
-    ):
-        raise _fail(key, f"must be a finite number {bound}", value)
-    return float(value)
+def _number(value, key: str, *, strict: bool = True) -> float:
+    return checks.number(value, key, strict=strict, error=ProblemError)
 
 
 def _vector(value, key: str, n: int) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == n
-            and all(_is_real(x) and math.isfinite(x) for x in value)):
+            and all(checks.is_real(x) and math.isfinite(x) for x in value)):
         raise _fail(key, f"must be a list of {n} finite numbers", value)
     return np.array(value, dtype=float)
 
@@ -185,15 +169,12 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
     except InvalidInputError as e:
         key = "planner.name" if str(e).startswith("unknown planner") else "planner.params"
         raise ProblemError(f"{key}: {e}") from None
-    _number(p.time_limit, "planner.time_limit")
+    checks.time_limit(p.time_limit, "planner.time_limit", error=ProblemError)
     if p.local_connection not in LOCAL_CONNECTIONS:
         raise _fail("local_connection", f"must be one of {', '.join(LOCAL_CONNECTIONS)}",
                     p.local_connection)
-    if p.seed is not None and not (
-        isinstance(p.seed, numbers.Integral) and not isinstance(p.seed, bool)
-        and 0 <= p.seed <= SEED_MAX
-    ):
-        raise _fail("seed", f"must be an integer in [0, {SEED_MAX}]", p.seed)
+    if p.seed is not None:
+        checks.seed(p.seed, "seed", error=ProblemError)
     if check_states:
         for key, a in p.points():
             _check_state(p, key, a)
@@ -233,9 +214,7 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     """A validated Problem from the problem file's mapping (CONTRACT section 4)."""
     top = _mapping(data, "")
     rod_d = _mapping(top["rod"], "rod")
-    stiffness = _vector(rod_d["stiffness"], "rod.stiffness", 3)
-    if np.any(stiffness <= 0):
-        raise _fail("rod.stiffness", "must be three numbers > 0", rod_d["stiffness"])
+    stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
     radius = _number(rod_d["radius"], "rod.radius", strict=False)
     length = _number(rod_d.get("length", 1.0), "rod.length")
     rod = Rod(stiffness, radius, length)
@@ -261,7 +240,8 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     for k, v in params.items():
         if not isinstance(v, (bool, int, float, str)):
             raise _fail(f"planner.params.{k}", "must be a number, a bool or a string", v)
-    time_limit = _number(planner_d.get("time_limit", DEFAULT_TIME_LIMIT), "planner.time_limit")
+    time_limit = checks.time_limit(planner_d.get("time_limit", DEFAULT_TIME_LIMIT),
+                                   "planner.time_limit", error=ProblemError)
 
     local_connection = top.get("local_connection", "A")
 

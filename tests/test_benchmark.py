@@ -168,7 +168,7 @@ def test_bad_problem_exit_2_one_line(tmp_path, capsys):
     bad = _variant(tmp_path, rod={"stiffness": [1, -1, 1], "radius": 0.01})
     assert main(["benchmark", bad, "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err == "rodplan: rod.stiffness: must be three numbers > 0, got [1, -1, 1]\n"
+    assert err == "rodplan: rod.stiffness: must be three finite numbers > 0, got [1, -1, 1]\n"
     d = yaml.safe_load(open(FIGURE1))
     via = _variant(tmp_path, via=[d["start"]])
     assert main(["benchmark", via, "--out", str(out)]) == 2

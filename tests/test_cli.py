@@ -195,7 +195,8 @@ def test_bad_input_in_a_fresh_process(tmp_path):
     f.write_text(yaml.safe_dump(_variant(**{"rod.stiffness": [1, -1, 1]})))
     res = rodplan("plan", f, "--out", tmp_path / "o")
     assert res.returncode == 2
-    assert res.stderr == "rodplan: rod.stiffness: must be three numbers > 0, got [1, -1, 1]\n"
+    assert res.stderr == ("rodplan: rod.stiffness: must be three finite numbers > 0, got "
+                          "[1, -1, 1]\n")
 
 
 def test_bad_command_line_exit_2(tmp_path, capsys):

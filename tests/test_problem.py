@@ -132,7 +132,7 @@ def test_malformed_values(base, path, value):
 
 def test_non_positive_stiffness_named(base):
     msg = _err(_with(base, "rod.stiffness", [1.0, 1.0, -2.0]))
-    assert msg == "rod.stiffness: must be three numbers > 0, got [1.0, 1.0, -2.0]"
+    assert msg == "rod.stiffness: must be three finite numbers > 0, got [1.0, 1.0, -2.0]"
 
 
 def test_local_connection_b_accepted(base):

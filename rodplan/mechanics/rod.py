@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .. import checks
 from ..errors import IntegrationError, InvalidInputError
 from . import kernel as _k
 from .equilibrium import Equilibrium
@@ -44,27 +45,6 @@ VERDICT_ATOL = 1e-7
 #: Tolerances of tip poses and equilibria (tip error < 1e-6 against the same reference).
 ACCURATE_RTOL = 1e-10
 ACCURATE_ATOL = 1e-12
-
-
-def _check_positive_triple(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be three numbers, got {value!r}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        raise InvalidInputError(f"`{name}` must be three finite numbers > 0, got {value!r}")
-    return arr
-
-
-def _check_scalar(name: str, value, *, positive: bool) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be a number, got {value!r}") from None
-    if not np.isfinite(x) or (x <= 0.0 if positive else x < 0.0):
-        bound = "> 0" if positive else ">= 0"
-        raise InvalidInputError(f"`{name}` must be a finite number {bound}, got {value!r}")
-    return x
 
 
 def as_chart_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
@@ -114,9 +94,9 @@ class Rod:
 
     def __init__(self, stiffness: Sequence[float] = (1.0, 1.0, 1.0), radius: float = 0.0,
                  length: float = 1.0):
-        self.stiffness = _check_positive_triple("stiffness", stiffness)
-        self.radius = _check_scalar("radius", radius, positive=False)
-        self.length = _check_scalar("length", length, positive=True)
+        self.stiffness = checks.stiffness(stiffness, "`stiffness`")
+        self.radius = checks.number(radius, "`radius`", strict=False)
+        self.length = checks.number(length, "`length`")
         self._ci = 1.0 / self.stiffness
         L = self.length
         self._to_unit = np.array([L, L, L, L * L, L * L, L * L])

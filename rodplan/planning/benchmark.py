@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import checks
 from ..errors import InvalidInputError
 from ..problem import Problem
 from ._ompl import og, ot
@@ -196,19 +197,15 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
         raised inside an OMPL callback.
     """
     planners = check_planners(list(planners))
-    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
-        raise InvalidInputError(f"`runs` must be an integer >= 1, got {runs!r}")
-    limit = problem.time_limit if time_limit is None else float(time_limit)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`time_limit` must be a finite number > 0, got {time_limit!r}")
-    if len(problem.via):
-        raise InvalidInputError("benchmarks of problems with via points are not supported "
-                                f"({len(problem.via)} via points given)")
+    runs = checks.integer(runs, "`runs`", low=1)
+    limit = (problem.time_limit if time_limit is None
+             else checks.time_limit(time_limit, "`time_limit`"))
+    checks.no_via(problem, "benchmarks")
     if seed is None:
         seed = problem.seed if problem.seed is not None else 0
-    res = default_resolution(problem.rod) if resolution is None else float(resolution)
-    if not (res > 0 and math.isfinite(res)):
-        raise InvalidInputError(f"`resolution` must be a finite number > 0, got {resolution!r}")
+    seed = checks.seed(seed, "`seed`")
+    res = (default_resolution(problem.rod) if resolution is None
+           else checks.number(resolution, "`resolution`"))
     b_connection = problem.local_connection == "B"
     simplify = bool(simplify) and not b_connection
     out = BenchmarkResult(log="", planners=planners, runs_per_planner=int(runs),

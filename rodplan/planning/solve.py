@@ -36,8 +36,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from ..problem import RECHECK_RTOL, SEED_MAX, Problem
+from .. import checks
+from ..checks import SEED_MAX
+from ..problem import RECHECK_RTOL, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
 from .registry import VALID_MILESTONES, make_planner
@@ -285,17 +286,15 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     """
     name = problem.planner if planner is None else planner
     params = problem.planner_params if name == problem.planner else {}
-    limit = problem.time_limit if time_limit is None else float(time_limit)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`time_limit` must be a finite number > 0, got {time_limit!r}")
+    limit = (problem.time_limit if time_limit is None
+             else checks.time_limit(time_limit, "`time_limit`"))
     if seed is None:
         seed = problem.seed
     if seed is None:
         seed = int(np.random.default_rng().integers(0, SEED_MAX + 1))
-    seed = int(seed)
-    if not 0 <= seed <= SEED_MAX:
-        raise InvalidInputError(f"`seed` must be an integer in [0, {SEED_MAX}], got {seed}")
-    res = default_resolution(problem.rod) if resolution is None else float(resolution)
+    seed = checks.seed(seed, "`seed`")
+    res = (default_resolution(problem.rod) if resolution is None
+           else checks.number(resolution, "`resolution`"))
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name)

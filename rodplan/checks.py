@@ -1,0 +1,120 @@
+"""Small validators of values a user gives: one check of each kind, one message form.
+
+Every check takes the value and the ``key`` to name in the message (a problem-file key such as
+``rod.stiffness``, an option such as ``--seed``, or a Python argument in backticks such as
+``\\`seed\\```), returns the value converted, and otherwise raises ``error`` (default
+:class:`~rodplan.errors.InvalidInputError`; problem files pass ``ProblemError``) with one line
+
+    KEY: must be WHAT, got VALUE
+
+``got`` replaces the value shown (the command line shows the text as typed). The command line
+converts an option's text first (:func:`rodplan.commands.common.option`) and then runs the
+same check, so a file key and its option are refused alike.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from .errors import InvalidInputError
+
+#: The largest seed. OMPL's seed type is std::uint_fast32_t (64 bits on Linux x86-64, 32 bits
+#: on other platforms) and rodplan gives OMPL seed + 1, as OMPL refuses 0; so seed + 1 must fit
+#: in 32 bits for a seed to mean the same run everywhere.
+SEED_MAX = 2**32 - 2
+
+_NOT_GIVEN = object()
+
+
+def show(value, limit: int = 80) -> str:
+    """A value as a message shows it: its repr (an array as a list), cut at ``limit`` chars."""
+    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def fail(key: str, what: str, value, error: type[Exception] = InvalidInputError) -> Exception:
+    """The error ``KEY: WHAT, got VALUE`` (to raise)."""
+    return error(f"{key}: {what}, got {show(value)}")
+
+
+def is_real(x) -> bool:
+    """A real number that is not a bool (YAML's ``yes`` is not a number)."""
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def is_integer(x) -> bool:
+    """An integer (Python or numpy) that is not a bool."""
+    return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+
+def number(value, key: str, *, low: float = 0.0, strict: bool = True,
+           error: type[Exception] = InvalidInputError, got=_NOT_GIVEN) -> float:
+    """A finite real number > low (``strict``) or >= low, as a float."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if not is_real(value) or not math.isfinite(value) or (
+        value <= low if strict else value < low
+    ):
+        bound = f"> {low:g}" if strict else f">= {low:g}"
+        raise fail(key, f"must be a finite number {bound}", _shown(value, got), error)
+    return float(value)
+
+
+def time_limit(value, key: str, **kw) -> float:
+    """A time limit in seconds: a finite number > 0."""
+    return number(value, key, **kw)
+
+
+def integer(value, key: str, *, low: int | None = None, high: int | None = None,
+            error: type[Exception] = InvalidInputError, got=_NOT_GIVEN) -> int:
+    """An integer in [low, high] (either bound may be None), as an int."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if not is_integer(value) or (low is not None and value < low) or (
+        high is not None and value > high
+    ):
+        if low is not None and high is not None:
+            what = f"must be an integer in [{low}, {high}]"
+        elif low is not None:
+            what = f"must be an integer >= {low}"
+        elif high is not None:
+            what = f"must be an integer <= {high}"
+        else:
+            what = "must be an integer"
+        raise fail(key, what, _shown(value, got), error)
+    return int(value)
+
+
+def seed(value, key: str, **kw) -> int:
+    """A random seed: an integer in [0, SEED_MAX]."""
+    return integer(value, key, low=0, high=SEED_MAX, **kw)
+
+
+def stiffness(value, key: str, *, error: type[Exception] = InvalidInputError,
+              got=_NOT_GIVEN) -> np.ndarray:
+    """The rod's stiffness (c1, c2, c3): three finite numbers > 0, as a (3,) float array."""
+    items = value.tolist() if isinstance(value, np.ndarray) else value
+    try:
+        items = None if isinstance(items, (str, bytes)) else list(items)
+    except TypeError:
+        items = None
+    if items is None or len(items) != 3 or not all(
+        is_real(x) and math.isfinite(x) and x > 0 for x in items
+    ):
+        raise fail(key, "must be three finite numbers > 0", _shown(value, got), error)
+    return np.array(items, dtype=float)
+
+
+def no_via(problem, what: str, key: str = "via",
+           error: type[Exception] = InvalidInputError) -> None:
+    """Refuse a problem with via points for ``what`` (e.g. "benchmarks")."""
+    if len(problem.via):
+        raise error(f"{key}: {what} of problems with via points are not supported "
+                    f"({len(problem.via)} via points given)")
+
+
+def _shown(value, got):
+    return value if got is _NOT_GIVEN else got
