@@ -111,9 +111,10 @@ def stiffness(value, key: str, *, error: type[Exception] = InvalidInputError,
 def no_via(problem, what: str, key: str = "via",
            error: type[Exception] = InvalidInputError) -> None:
     """Refuse a problem with via points for ``what`` (e.g. "benchmarks")."""
-    if len(problem.via):
-        raise error(f"{key}: {what} of problems with via points are not supported "
-                    f"({len(problem.via)} via points given)")
+    n = len(problem.via)
+    if n:
+        raise error(f"{key}: must be empty, as {what} of problems with via points are not "
+                    f"supported, got {n} via point{'' if n == 1 else 's'}")
 
 
 def _shown(value, got):

@@ -9,3 +9,26 @@ import os
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+# the shared helpers (numpy only after the variables above are set)
+import csv  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIGS = os.path.join(ROOT, "configs")
+
+
+def rodplan_cli(*args, cwd=None, env=None, timeout=600) -> subprocess.CompletedProcess:
+    """``rodplan ARGS`` in a fresh process (``python -m rodplan``), text captured."""
+    return subprocess.run([sys.executable, "-m", "rodplan", *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def read_path_csv(out) -> tuple[list[str], np.ndarray]:
+    """(header, rows as a float array) of OUT/path.csv."""
+    with open(os.path.join(out, "path.csv"), newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)

@@ -10,7 +10,6 @@ the paper's Fig. 1 problem, whose start and goal share the gripper pose.
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import types
@@ -18,6 +17,7 @@ import types
 import numpy as np
 import pytest
 import yaml
+from conftest import read_path_csv
 
 from rodplan.cli import main
 from rodplan.connect import b_line, distance_b
@@ -182,13 +182,11 @@ def test_lemma6_same_gripper_pose_is_not_one_b_edge(figure1):
 
 
 def _read(out):
-    with open(os.path.join(out, "path.csv")) as fh:
-        rows = list(csv.reader(fh))
-    data = np.array(rows[1:], dtype=float)
+    header, data = read_path_csv(out)
     tum = np.loadtxt(os.path.join(out, "gripper.tum"), comments="#", ndmin=2)
     with np.load(os.path.join(out, "shapes.npz")) as z:
         pos = np.array(z["positions"])
-    return rows[0], data, tum, pos, json.load(open(os.path.join(out, "summary.json")))
+    return header, data, tum, pos, json.load(open(os.path.join(out, "summary.json")))
 
 
 def test_rodplan_plan_with_b_writes_the_b_path(tmp_path, hop):

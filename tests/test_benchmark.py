@@ -7,12 +7,11 @@ from __future__ import annotations
 import csv
 import os
 import statistics
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import yaml
+from conftest import rodplan_cli
 from ompl_log_reader import read_log
 
 from rodplan import benchmarks
@@ -111,20 +110,16 @@ def test_merged_logs_read_as_one_experiment(result):
 
 def test_progress_on_stderr_for_runs_longer_than_a_second(tmp_path):
     """RRTstar optimises until its time limit, so this run lasts more than a second."""
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           "benchmark", FIGURE1, "--planners", "RRTstar", "--runs", "1", "--time", "1.3",
-           "--seed", "3", "--out", str(tmp_path / "bench")]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    res = rodplan_cli("benchmark", FIGURE1, "--planners", "RRTstar", "--runs", "1", "--time",
+                      "1.3", "--seed", "3", "--out", tmp_path / "bench")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "rodplan: benchmark: " in res.stderr
 
 
 def test_command_writes_the_log_summary_and_plot(tmp_path):
     out = tmp_path / "bench"
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           "benchmark", FIGURE1, "--planners", "LazyPRM,RRTConnect", "--runs", "2",
-           "--time", "1", "--seed", "3", "--out", str(out)]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    res = rodplan_cli("benchmark", FIGURE1, "--planners", "LazyPRM,RRTConnect", "--runs", "2",
+                      "--time", "1", "--seed", "3", "--out", out)
     assert res.returncode == 0, res.stderr[-2000:]  # and no crash at exit
     assert sorted(os.listdir(out)) == ["benchmark.log", "benchmark.png", "summary.csv"]
     assert (out / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -197,3 +192,19 @@ def test_exception_in_callback_is_raised(figure1, monkeypatch):
     with pytest.raises(_Boom, match="inside a validity callback"):
         benchmark(figure1, ["PRM", "RRTConnect"], 3, time_limit=0.5, seed=1)
     assert len(seen) == 1  # later checks answer False at once; the next run is not started
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"seed": 2**32 - 1}, "`seed`: must be an integer in [0, 4294967294], got 4294967295"),
+    ({"seed": -1}, "`seed`: must be an integer in [0, 4294967294], got -1"),
+    ({"runs": 0}, "`runs`: must be an integer >= 1, got 0"),
+    ({"time_limit": 0.0}, "`time_limit`: must be a finite number > 0, got 0.0"),
+    ({"resolution": float("nan")}, "`resolution`: must be a finite number > 0, got nan"),
+])
+def test_benchmark_checks_its_arguments_before_running(figure1, kw, message):
+    from rodplan.errors import InvalidInputError
+
+    args = {"runs": 1, **kw}
+    with pytest.raises(InvalidInputError) as e:
+        benchmark(figure1, ["PRM"], args.pop("runs"), **args)
+    assert str(e.value) == message

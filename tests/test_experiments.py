@@ -1,4 +1,4 @@
-"""The connection experiment of the paper's Fig. 7 (CONTRACT section 6): ``rodplan experiment
+"""The connection experiment of the paper's Fig. 7: ``rodplan experiment
 connection`` and :mod:`rodplan.experiments`.
 
 A small run (20 pairs: two chunks, so two processes both work) is checked for
@@ -15,11 +15,10 @@ import contextlib
 import csv
 import io
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import rodplan_cli
 
 from rodplan import Rod
 from rodplan.collision import RodCollision
@@ -41,12 +40,6 @@ SEED = 3
 RADIUS = 0.01
 
 
-def rodplan(*args):
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           *map(str, args)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-
-
 @pytest.fixture(scope="module")
 def run():
     return run_connection(PAIRS, SEED, radius=RADIUS, processes=1, progress=False)
@@ -55,7 +48,7 @@ def run():
 @pytest.fixture(scope="module")
 def cli_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("connection")
-    r = rodplan("experiment", "connection", "--pairs", PAIRS, "--seed", SEED, "--radius",
+    r = rodplan_cli("experiment", "connection", "--pairs", PAIRS, "--seed", SEED, "--radius",
                 RADIUS, "--processes", 2, "--out", out)
     return r, out
 

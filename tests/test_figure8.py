@@ -9,12 +9,12 @@ from the files ``rodplan plan`` writes.
 from __future__ import annotations
 
 import contextlib
-import csv
 import io
 import os
 
 import numpy as np
 import pytest
+from conftest import read_path_csv
 
 from rodplan.cli import main
 from rodplan.problem import load_problem
@@ -41,19 +41,13 @@ def test_the_zoo_shares_the_start_gripper_pose(problem):
     assert D.min() > 1e-3 * np.abs(Z).max()  # distinct equilibria, not one found twice
 
 
-def _read_path(out):
-    with open(os.path.join(out, "path.csv"), newline="") as f:
-        rows = list(csv.reader(f))
-    return rows[0], np.array(rows[1:], dtype=float)
-
-
 def test_plan_visits_every_via_point_in_order(problem, tmp_path):
     out = tmp_path / "figure8"
     with contextlib.redirect_stdout(io.StringIO()) as so:
         status = main(["plan", FIGURE8, "--time", "10", "--seed", "1", "--out", str(out),
                        "--quiet"])
     assert status == 0, so.getvalue()
-    header, data = _read_path(out)
+    header, data = read_path_csv(out)
     assert header[:2] == ["s", "waypoint"]
     A, is_wp = data[:, 2:8], data[:, 1] > 0.5
     assert np.array_equal(A[0], problem.start) and np.array_equal(A[-1], problem.goal)

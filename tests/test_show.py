@@ -2,11 +2,10 @@
 
 import os
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import rodplan_cli
 from PIL import Image
 
 from rodplan import plots
@@ -16,8 +15,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def _rodplan(*args, cwd=ROOT):
     env = dict(os.environ, MPLBACKEND="", DISPLAY="")  # nothing may need a display
-    return subprocess.run([sys.executable, "-m", "rodplan", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=600)
+    return rodplan_cli(*args, cwd=cwd, env=env)
 
 
 @pytest.fixture(scope="module", params=["figure1", "obstacles"])
@@ -90,6 +88,21 @@ def test_show_writes_storyboard_chart_and_gif(planned, tmp_path):
         im.seek(3)
         frame = np.asarray(im.convert("RGB")).astype(int)
     assert _rod_pixels(frame).sum() > 100
+
+
+def test_gif_without_a_file_name_goes_to_the_out_dir(planned, tmp_path):
+    name, out = planned
+    if name != "figure1":
+        pytest.skip("one plan is enough")
+    d = tmp_path / "o"
+    shutil.copytree(out, d)
+    r = _rodplan("show", str(d), "--gif", "--frames", "3")
+    assert r.returncode == 0, r.stderr
+    assert f"{d / 'animation.gif'}" in r.stdout
+    with Image.open(d / "animation.gif") as im:
+        assert im.n_frames == 3
+    r = _rodplan("show", str(d), "--gif", "--frames", "1")
+    assert r.returncode == 2 and r.stderr == "rodplan: --frames: must be an integer >= 2, got '1'\n"
 
 
 def test_positions_in_shapes_match_the_gripper(planned):

@@ -1,5 +1,5 @@
-"""``rodplan benchmark PROBLEM.yaml [--planners P1,P2,...] [--runs N] [--out DIR]`` (CONTRACT
-section 6): several planners on one problem, many runs each, with OMPL's Benchmark.
+"""``rodplan benchmark PROBLEM.yaml [--planners P1,P2,...] [--runs N] [--out DIR]``: several
+planners on one problem, many runs each, with OMPL's Benchmark.
 
 Writes, all or none: ``DIR/benchmark.log`` (OMPL's benchmark log: ``ompl_benchmark_statistics.py``
 and Planner Arena read it), ``DIR/summary.csv`` (per planner statistics,
@@ -13,34 +13,37 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..cli import EXIT_OK, _positive_float, _Progress, _seed, register
+from .. import checks
 from ..errors import InvalidInputError
+from .common import (
+    EXIT_OK,
+    Progress,
+    add_planning_options,
+    add_problem_argument,
+    load_problem,
+    option,
+)
+
+HELP = "run several planners many times on a problem (OMPL's benchmark log)"
 
 DEFAULT_PLANNERS = ("PRM", "LazyPRM", "RRTConnect")
 DEFAULT_RUNS = 10
 FILES = ("benchmark.log", "summary.csv", "benchmark.png")
 
 
-def _args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("problem", metavar="PROBLEM.yaml", help="problem file (CONTRACT section 4)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_problem_argument(p)
     p.add_argument("--planners", metavar="P1,P2,...", default=",".join(DEFAULT_PLANNERS),
                    help="OMPL geometric planners, comma-separated (default: %(default)s); the "
                         "file's planner.params apply to the file's planner.name")
     p.add_argument("--runs", metavar="N", default=str(DEFAULT_RUNS),
                    help="runs per planner (default: %(default)s)")
-    p.add_argument("--time", metavar="SECONDS", type=_positive_float,
-                   help="time limit per run (default: the file's planner.time_limit)")
-    p.add_argument("--seed", metavar="N", type=_seed,
-                   help="random seed of every planner's runs (default: the file's seed, else 0)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default: out/<problem file name>-benchmark)")
-    p.add_argument("--no-simplify", action="store_true",
-                   help="do not let OMPL simplify the solutions (never simplified with "
-                        "local_connection: B)")
-    p.add_argument("--resolution", metavar="DA", type=_positive_float,
-                   help="motion-check resolution in chart units (default: "
-                        "rodplan.planning.validity.default_resolution)")
-    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    add_planning_options(
+        p, time="time limit per run (default: the file's planner.time_limit)",
+        seed="random seed of every planner's runs (default: the file's seed, else 0)",
+        out="output directory (default: out/<problem file name>-benchmark)",
+        no_simplify="do not let OMPL simplify the solutions (never simplified with "
+                    "local_connection: B)")
 
 
 def parse_planners(text: str) -> list[str]:
@@ -56,33 +59,22 @@ def parse_planners(text: str) -> list[str]:
         raise InvalidInputError(f"--planners: {e}") from None
 
 
-def parse_runs(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = None
-    if n is None or n < 1:
-        raise InvalidInputError(f"--runs: must be an integer >= 1, got {text!r}")
-    return n
-
-
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from .. import benchmarks
     from ..export import _write_text, write_atomically
     from ..planning.benchmark import benchmark
-    from ..problem import load_problem
 
     planners = parse_planners(args.planners)
-    runs = parse_runs(args.runs)
-    problem = load_problem(args.problem)
-    if len(problem.via):
-        raise InvalidInputError(f"{args.problem}: via: benchmarks of problems with via points "
-                                "are not supported")
+    runs = option(args.runs, "--runs", checks.integer, int, low=1)
+    time_limit = option(args.time, "--time", checks.time_limit)
+    seed = option(args.seed, "--seed", checks.seed, int)
+    resolution = option(args.resolution, "--resolution", checks.number)
+    problem = load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
-    progress = _Progress(args.quiet)
-    result = benchmark(problem, planners, runs, time_limit=args.time, seed=args.seed,
-                       simplify=not args.no_simplify, resolution=args.resolution,
+    progress = Progress(args.quiet)
+    result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
+                       simplify=not args.no_simplify, resolution=resolution,
                        progress=progress)
     rows = benchmarks.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
@@ -97,6 +89,3 @@ def _run(args: argparse.Namespace) -> int:
           f"{result.seed}); wrote {', '.join(written)}")
     return EXIT_OK
 
-
-register("benchmark", "run several planners many times on a problem (OMPL's benchmark log)",
-         _args, _run)

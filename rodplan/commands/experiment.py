@@ -1,4 +1,4 @@
-"""``rodplan experiment NAME``: the paper's experiments (CONTRACT section 6).
+"""``rodplan experiment NAME``: the paper's experiments.
 
 ``rodplan experiment connection [--pairs N] [--seed S] [--stiffness C1,C2,C3] [--radius R]
 [--out DIR] [--processes P] [--quiet]``: the paper's Figure 7 (:mod:`rodplan.experiments`).
@@ -9,13 +9,15 @@ Options are checked here, so a bad one is one line naming it, exit status 2.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 
 import numpy as np
 
-from ..cli import EXIT_OK, register
+from .. import checks
 from ..errors import InvalidInputError
+from .common import EXIT_OK, announce_compiling, option
+
+HELP = "run one of the paper's experiments (connection: Fig. 7)"
 
 #: default number of pairs: about a minute on two cores
 DEFAULT_PAIRS = 2000
@@ -25,55 +27,8 @@ DEFAULT_RADIUS = 0.01
 DEFAULT_OUT = os.path.join("out", "connection")
 
 
-def _int_at_least(option: str, low: int):
-    """An argparse type: an integer >= low, else a one-line error naming the option."""
-
-    def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            n = low - 1
-        if n < low:
-            raise InvalidInputError(f"{option}: expected an integer >= {low}, got {text!r}")
-        return n
-
-    return parse
-
-
-_pairs = _int_at_least("--pairs", 1)
-_seed = _int_at_least("--seed", 0)
-
-
-def _stiffness(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    try:
-        c = tuple(float(x) for x in parts)
-    except ValueError:
-        c = ()
-    if len(c) != 3 or not all(math.isfinite(x) and x > 0 for x in c):
-        raise InvalidInputError(f"--stiffness: expected three numbers > 0 as C1,C2,C3, got "
-                                f"{text!r}")
-    return c
-
-
-def _radius(text: str) -> float:
-    try:
-        r = float(text)
-    except ValueError:
-        r = math.nan
-    if not (math.isfinite(r) and r >= 0):
-        raise InvalidInputError(f"--radius: expected a number >= 0, got {text!r}")
-    return r
-
-
-def _processes(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise InvalidInputError(f"--processes: expected an integer >= 1, got {text!r}")
-    return n
+def _stiffness(text: str) -> tuple[float, ...]:
+    return tuple(float(x) for x in text.split(","))
 
 
 def _connection_args(p: argparse.ArgumentParser) -> None:
@@ -136,11 +91,12 @@ def _connection_run(args: argparse.Namespace) -> int:
 
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise InvalidInputError(f"--out: {args.out!r} exists and is not a directory")
-    pairs = _pairs(args.pairs)
-    seed = _seed(args.seed)
-    stiffness = _stiffness(args.stiffness)
-    radius = _radius(args.radius)
-    processes = None if args.processes is None else _processes(args.processes)
+    pairs = option(args.pairs, "--pairs", checks.integer, int, low=1)
+    seed = option(args.seed, "--seed", checks.seed, int)
+    stiffness = option(args.stiffness, "--stiffness", checks.stiffness, _stiffness)
+    radius = option(args.radius, "--radius", checks.number, strict=False)
+    processes = option(args.processes, "--processes", checks.integer, int, low=1)
+    announce_compiling(args.quiet)
     result = run_connection(pairs, seed, stiffness=stiffness, radius=radius,
                             processes=processes, progress=not args.quiet)
     try:
@@ -158,14 +114,11 @@ EXPERIMENTS = {
 }
 
 
-def _args(p: argparse.ArgumentParser) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="experiment", metavar="NAME", required=True)
     for name, (help_, add, _) in EXPERIMENTS.items():
         add(sub.add_parser(name, help=help_, description=help_))
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     return EXPERIMENTS[args.experiment][2](args)
-
-
-register("experiment", "run one of the paper's experiments (connection: Fig. 7)", _args, _run)

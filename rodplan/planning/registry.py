@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+from dataclasses import dataclass
 
 from ..errors import InvalidInputError
 from ._ompl import ob, og, ou
@@ -108,17 +109,58 @@ def make_planner(name: str, si, params: dict | None = None):
 
 @functools.cache
 def _probe_si():
+    """A 6-D box [-1, 1]^6 where every state is valid, to probe planners without a problem."""
     space = ob.RealVectorStateSpace(6)
     bounds = ob.RealVectorBounds(6)
     bounds.setLow(-1.0)
     bounds.setHigh(1.0)
     space.setBounds(bounds)
-    return ob.SpaceInformation(space)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(ob.AllValidStateValidityChecker(si))
+    si.setup()
+    return si
 
 
 def planner_param_names(name: str) -> list[str]:
     """Parameter names of planner ``name`` (from a probe instance; no problem needed)."""
     return param_names(planner_class(name)(_probe_si()))
+
+
+@dataclass(frozen=True)
+class PlannerParam:
+    """One parameter of a planner, as strings: its name, the value of a new instance
+    (``default``), the value after ``setup()`` on the probe space (``at_setup``: OMPL chooses
+    some values there, e.g. ``range`` 0 becomes a fraction of the space's extent), and OMPL's
+    suggested range (``low:step:high``, or the choices ``a,b``; empty when OMPL has none)."""
+
+    name: str
+    default: str
+    at_setup: str
+    range: str
+
+
+def planner_params(name: str) -> list[PlannerParam]:
+    """The parameters of planner ``name``: defaults, values after setup on the probe space
+    (the 6-D box [-1, 1]^6, every state valid), suggested ranges."""
+    si = _probe_si()
+    planner = planner_class(name)(si)
+    ps = planner.params()
+    names = param_names(planner)
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_ERROR)  # some getters warn that their option is obsolete
+    try:
+        default = {k: ps[k].getValue() for k in names}
+        pdef = ob.ProblemDefinition(si)
+        state = ob.State(si.getStateSpace())
+        for i in range(6):
+            state()[i] = 0.0
+        pdef.setStartAndGoalStates(state, state)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+        return [PlannerParam(k, default[k], ps[k].getValue(), ps[k].getRangeSuggestion())
+                for k in names]
+    finally:
+        ou.setLogLevel(level)
 
 
 def check_params(name: str, params: dict) -> None:
