@@ -12,23 +12,22 @@ Samples are drawn uniformly from the paper's box |a1..a3| <= 2 pi, |a4..a6| <= 1
 
 and every disagreement is printed with the reference's conjugate points.
 
-    python scripts/check_verdicts.py --mode box --samples 3000 --seed 11
-    python scripts/check_verdicts.py --mode stable --samples 1200 --seed 12
+    python tests/check_verdicts.py --mode box --samples 3000 --seed 11
+    python tests/check_verdicts.py --mode stable --samples 1200 --seed 12
+
+It lives in tests/ next to the reference it uses (Python puts a script's own folder first on
+sys.path); pytest does not collect it (not a test_*.py file).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
+import reference as ref  # tests/reference.py: this script sits next to it, in sys.path[0]
 
 import rodplan
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-import reference as ref  # noqa: E402
 
 
 def main(argv=None) -> None:

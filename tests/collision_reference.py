@@ -8,15 +8,19 @@ section search (vectorised over all segments or pairs at once):
 - obstacles: the signed distance function of a convex solid (box, sphere, cylinder, capsule)
   is convex, and so is the distance to one triangle of a mesh.
 
+Whether a mesh is closed and whether a point is inside it are decided here too, by other
+means than rodplan's (directed-edge counting, and the parity of a ray's crossings, where
+rodplan uses a winding number); of the obstacles only their data are read (kind, sizes, pose,
+vertices, faces). Nothing of rodplan is imported.
+
 Slow (milliseconds per centre line) and simple: the tests hold the fast paths to it.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from collections import Counter
 
-from .meshes import inside_closed_mesh
-from .obstacles import Obstacle
+import numpy as np
 
 ITERATIONS = 52  # golden section: the interval shrinks by 0.618^52 ~ 1e-11
 _G = (np.sqrt(5.0) - 1.0) / 2.0
@@ -75,7 +79,7 @@ def point_triangle_distance(x, a, b, c) -> np.ndarray:
     return np.where(inside, np.abs(h), edges)
 
 
-def sdf_local(ob: Obstacle, x) -> np.ndarray:
+def sdf_local(ob, x) -> np.ndarray:
     """Signed distance of points x (..., 3), in the obstacle's frame, to a convex obstacle."""
     if ob.kind == "box":
         q = np.abs(x) - 0.5 * ob.size
@@ -92,12 +96,52 @@ def sdf_local(ob: Obstacle, x) -> np.ndarray:
     raise ValueError(f"no convex SDF for {ob.kind}")
 
 
-def _bounding_sphere(ob: Obstacle) -> tuple[np.ndarray, float]:
-    lo, hi = ob.local_bounds()
-    return 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+def _bounding_sphere(ob) -> tuple[np.ndarray, float]:
+    """A sphere (centre, radius) holding the obstacle, in its local frame."""
+    if ob.kind == "mesh":
+        V = np.asarray(ob.vertices, dtype=float)
+        centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
+        return centre, float(np.linalg.norm(V - centre, axis=1).max())
+    radius = {"box": lambda: 0.5 * float(np.linalg.norm(ob.size)),
+              "sphere": lambda: float(ob.radius),
+              "cylinder": lambda: float(np.hypot(ob.radius, 0.5 * ob.length)),
+              "capsule": lambda: float(ob.radius + 0.5 * ob.length)}[ob.kind]()
+    return np.zeros(3), radius
 
 
-def obstacle_segment_distances(P, ob: Obstacle, base_pose=None) -> np.ndarray:
+def is_closed_mesh(faces) -> bool:
+    """Every directed edge once, and its reverse once (a closed, consistently oriented mesh)."""
+    edges = Counter()
+    for f in np.asarray(faces).tolist():
+        for k in range(3):
+            edges[(f[k], f[(k + 1) % 3])] += 1
+    return all(n == 1 and edges.get((j, i)) == 1 for (i, j), n in edges.items())
+
+
+#: the ray of the parity test: a direction off the axes and diagonals of every test mesh
+_RAY = np.array([0.5773502, 0.2113249, 0.7886751]) / np.linalg.norm([0.5773502, 0.2113249,
+                                                                       0.7886751])
+
+
+def inside_by_ray_parity(vertices, faces, x) -> bool:
+    """Whether point x (3,) is inside a closed mesh: a ray from x crosses it an odd number of
+    times (Moeller-Trumbore ray-triangle intersections)."""
+    T = np.asarray(vertices, dtype=float)[np.asarray(faces)]
+    a, e1, e2 = T[:, 0], T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
+    p = np.cross(_RAY, e2)
+    det = np.einsum("fi,fi->f", e1, p)
+    ok = np.abs(det) > 1e-14
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = np.asarray(x, dtype=float) - a
+    u = np.einsum("fi,fi->f", s, p) * inv
+    q = np.cross(s, e1)
+    v = (q @ _RAY) * inv
+    t = np.einsum("fi,fi->f", e2, q) * inv
+    hits = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    return bool(np.count_nonzero(hits) % 2)
+
+
+def obstacle_segment_distances(P, ob, base_pose=None) -> np.ndarray:
     """Signed distance from each segment of a centre line P (n, 3) in the base frame to the
     obstacle (world frame), (n - 1,). For a closed mesh, negative when the line is inside.
 
@@ -131,7 +175,7 @@ def obstacle_segment_distances(P, ob: Obstacle, base_pose=None) -> np.ndarray:
                                                         tc[fi]), len(si))
     d = np.maximum(lower, upper)
     np.minimum.at(d, si, v)
-    if ob.closed and inside_closed_mesh(ob.vertices, ob.faces, X[:1])[0]:
+    if is_closed_mesh(ob.faces) and inside_by_ray_parity(ob.vertices, ob.faces, X[0]):
         d = -d
     return d
 

@@ -1,17 +1,27 @@
 """The rod's collision geometry: capsule sampling, self-collision, obstacles, clearance.
 
 Fast paths (numba kernels, FCL) are held to analytic geometry and to the brute-force
-reference of rodplan.collision.reference (golden-section minimisation of convex distances).
+reference of tests/collision_reference.py (golden-section minimisation of convex distances).
 """
 
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
+import collision_reference as ref
 import numpy as np
 import pytest
+from collision_cases import (
+    BOX_FACES,
+    BOX_VERTICES,
+    OCTAHEDRON_FACES,
+    OCTAHEDRON_VERTICES,
+    helix,
+    random_obstacles,
+    random_pose,
+    stable_box_samples,
+    straight_line,
+)
 from scipy.optimize import brentq
 
 import rodplan
@@ -26,23 +36,9 @@ from rodplan.collision import (
     skip_gap,
 )
 from rodplan.collision import geometry as g
-from rodplan.collision import reference as ref
 from rodplan.collision.meshes import inside_closed_mesh, is_closed
 from rodplan.collision.sampling import sagitta_tolerance
 from rodplan.collision.selfcollision import seg_seg_numpy
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from collision_cases import (  # noqa: E402
-    BOX_FACES,
-    BOX_VERTICES,
-    OCTAHEDRON_FACES,
-    OCTAHEDRON_VERTICES,
-    helix,
-    random_obstacles,
-    random_pose,
-    stable_box_samples,
-    straight_line,
-)
 
 # FCL's GJK distances (libccd) for boxes, cylinders and meshes exceed the exact ones by up to
 # about 1.3e-4 (measured over random chains near each primitive, capsule radii 0.001-0.05);

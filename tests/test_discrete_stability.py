@@ -25,14 +25,9 @@ What is compared, and the margins:
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from discrete_rod import (  # noqa: E402
+from discrete_rod import (
     DiscreteRod,
     DiscreteRodError,
     continuous_frames,
@@ -45,8 +40,8 @@ from discrete_rod import (  # noqa: E402
     reduced_eigenvalues,
 )
 
-import rodplan  # noqa: E402
-from rodplan.errors import IntegrationError  # noqa: E402
+import rodplan
+from rodplan.errors import IntegrationError
 
 MARGIN = 0.03
 N_SEGMENTS = 128

@@ -3,18 +3,14 @@
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from collision_cases import box_samples, random_obstacles, stable_box_samples
 
 import rodplan
 from rodplan.collision import RodCollision, curvature_bound
 from rodplan.freeconf import FreeConf
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from collision_cases import box_samples, random_obstacles, stable_box_samples  # noqa: E402
 
 C3 = 2.0
 RADIUS = 0.02

@@ -6,7 +6,8 @@
 - :mod:`.obstacles`: obstacle types and the problem file's ``obstacles:`` list.
 - :mod:`.meshes`: mesh files (trimesh), closedness, inside tests.
 - :mod:`.checker`: :class:`RodCollision`, the checker FREECONF uses, and clearance.
-- :mod:`.reference`: brute-force reference computations for the tests and benchmarks.
+
+The tests hold these to a brute-force reference of their own, tests/collision_reference.py.
 """
 
 from .checker import Clearance as Clearance

@@ -1,6 +1,6 @@
 """Obstacles in the world: box, sphere, cylinder, capsule and triangle mesh, each with a pose.
 
-Problem-file form (CONTRACT section 4), one dict per obstacle::
+Problem-file form (the README's Problem files), one dict per obstacle::
 
     {type: box, size: [sx, sy, sz], position: [x, y, z], quaternion: [x, y, z, w]}
     {type: sphere, radius: R, position: ...}
