@@ -2,6 +2,12 @@
 
 Bretl & McCarthy, "Quasi-static manipulation of a Kirchhoff elastic rod based on a geometric
 analysis of equilibrium configurations", IJRR 33(1), 2014.
+
+The front door: :class:`Rod` and :class:`Equilibrium` (the mechanics), :class:`FreeConf` (the
+validity of a chart point), :func:`load_problem` (a problem file -> a validated Problem) and
+:func:`plan` (a Problem -> a PlanResult, with OMPL), and the errors (all :class:`RodplanError`).
+``FreeConf``, ``load_problem`` and ``plan`` are imported on first use, so ``import rodplan``
+does not load OMPL.
 """
 
 from .errors import (
@@ -24,12 +30,38 @@ from .mechanics import Rod as Rod
 
 __version__ = "0.1.0"
 
+#: name -> (module, attribute) of the exports imported on first use
+_LAZY = {
+    "FreeConf": ("rodplan.freeconf", "FreeConf"),
+    "load_problem": ("rodplan.problem", "load_problem"),
+    "plan": ("rodplan.planning.solve", "plan"),
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rodplan' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
 __all__ = [
     "Equilibrium",
+    "FreeConf",
     "IntegrationError",
     "InvalidInputError",
     "PlanningError",
     "ProblemError",
     "Rod",
     "RodplanError",
+    "load_problem",
+    "plan",
 ]

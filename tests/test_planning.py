@@ -279,3 +279,28 @@ def test_time_limit_and_seed_checked(figure1):
         plan(figure1, time_limit=math.inf)
     with pytest.raises(InvalidInputError):
         plan(figure1, seed=-3)
+
+
+def test_a_failure_inside_ompl_is_a_planning_error(figure1, monkeypatch, capsys, tmp_path):
+    """An ompl::Exception (a RuntimeError in Python) thrown by the planner's own code is a
+    PlanningError naming the planner: exit status 1 and one line, not a traceback."""
+    import rodplan
+    from rodplan.cli import main
+    from rodplan.planning import solve
+
+    class Failing:
+        def setProblemDefinition(self, pdef):
+            pass
+
+        def setup(self):
+            raise RuntimeError("injected ompl::Exception")
+
+    monkeypatch.setattr(solve, "make_planner", lambda *args, **kw: Failing())
+    with pytest.raises(rodplan.PlanningError,
+                       match=r"^planner PRM: OMPL failed: injected ompl::Exception$"):
+        plan(figure1, time_limit=1.0, seed=0)
+    out = tmp_path / "o"
+    assert main(["plan", figure1.source, "--out", str(out), "--quiet"]) == 1
+    assert capsys.readouterr().err == (
+        "rodplan: planner PRM: OMPL failed: injected ompl::Exception\n")
+    assert not out.exists()

@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import checks
 from ..checks import SEED_MAX
+from ..errors import PlanningError, RodplanError
 from ..problem import RECHECK_RTOL, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
@@ -207,9 +208,14 @@ class _Run:
             pdef.setOptimizationObjective(objective)
         planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
-        planner.setup()
         ptc = self.ptc(seconds)
-        status = planner.solve(ptc)
+        try:
+            planner.setup()
+            status = planner.solve(ptc)
+        except RodplanError:
+            raise
+        except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
+            raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         self.checker.on_error = None
         self.reraise()
         text = status.asString() if hasattr(status, "asString") else str(status)
@@ -281,8 +287,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             first exact solution instead of using the whole time limit to improve it.
 
     Returns:
-        PlanResult. Raises InvalidInputError for bad arguments, and re-raises any exception
-        raised inside an OMPL callback.
+        PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
+        code fails (an ``ompl::Exception`` in the planner's setup or solve), and re-raises any
+        exception raised inside an OMPL callback.
     """
     name = problem.planner if planner is None else planner
     params = problem.planner_params if name == problem.planner else {}

@@ -49,6 +49,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .. import checks
 from ..connect import A_RESOLUTION, a_line
 from ..connect import default_resolution as default_resolution
 from ..freeconf import FreeConf
@@ -84,10 +85,8 @@ class Checker:
     """
 
     def __init__(self, freeconf: FreeConf, resolution: float, stride: int = DEFAULT_STRIDE):
-        if not (resolution > 0 and math.isfinite(resolution)):
-            raise ValueError(f"`resolution` must be a finite number > 0, got {resolution!r}")
         self.freeconf = freeconf
-        self.resolution = float(resolution)
+        self.resolution = checks.number(resolution, "`resolution`")
         self.stride = max(1, int(stride))
         self.checks = 0
         self.batches = 0
