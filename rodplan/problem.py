@@ -1,4 +1,4 @@
-"""Problem files (CONTRACT section 4): YAML -> a validated :class:`Problem`.
+"""Problem files (the README's Problem files): YAML -> a validated :class:`Problem`.
 
 Strict: unknown keys, unknown planners or planner parameters, malformed values, non-positive
 stiffness, and a start, goal or via point that is outside the sampling box or the chart A,
@@ -156,10 +156,14 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
 
     check_states: also require the start, via points and goal to lie in the box and to be
     valid configurations (FREECONF).
+
+    Loads OMPL (the planner and its parameters are checked by OMPL's registry).
     """
     p = problem
     _number(p.moment_max, "sampling.moment_max")
     _number(p.force_max, "sampling.force_max")
+    # The planner's name and params are checked against the installed OMPL's own planners,
+    # so validating (and loading) a problem loads OMPL here, once per process (about 1 s).
     from .planning.registry import check_params
 
     if not isinstance(p.planner, str):
@@ -211,7 +215,7 @@ def _check_state(p: Problem, key: str, a: np.ndarray) -> None:
 
 
 def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool = True) -> Problem:
-    """A validated Problem from the problem file's mapping (CONTRACT section 4)."""
+    """A validated Problem from the problem file's mapping."""
     top = _mapping(data, "")
     rod_d = _mapping(top["rod"], "rod")
     stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
@@ -276,6 +280,10 @@ def load_problem(path, *, check_states: bool = True) -> Problem:
             text = fh.read()
     except OSError as e:
         raise ProblemError(f"{path}: cannot read the problem file ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        line = e.object[: e.start].count(b"\n") + 1
+        raise ProblemError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} "
+                           f"at line {line}, offset {e.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:

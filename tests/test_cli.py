@@ -1,15 +1,14 @@
-"""``rodplan plan`` and ``rodplan check`` end to end, in fresh processes (CONTRACT section 5).
+"""``rodplan plan`` and ``rodplan check`` end to end, in fresh processes.
 
 The outputs are checked independently of the planner: every state is stable by
 ``Rod.equilibrium`` (Theorem 7 with the full count at the accurate tolerance) and free of
-self-collision and obstacles by the brute-force distances of ``rodplan.collision.reference``
+self-collision and obstacles by the brute-force distances of ``tests/collision_reference.py``
 (golden-section search, no FCL, no numba) on a finer centre line; gripper poses equal
 ``base_pose @ rod.tip(a)``.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -17,12 +16,13 @@ import os
 import subprocess
 import sys
 
+import collision_reference as reference
 import numpy as np
 import pytest
 import yaml
+from conftest import read_path_csv, rodplan_cli
 
 from rodplan.cli import main
-from rodplan.collision import reference
 from rodplan.problem import load_problem
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
@@ -30,16 +30,8 @@ CONFIGS = os.path.join(ROOT, "configs")
 NODES = 61  # centre-line nodes of the independent collision check (FREECONF uses 17+)
 
 
-def rodplan(*args, cwd=None):
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           *map(str, args)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
-
-
 def _read_outputs(out):
-    with open(os.path.join(out, "path.csv")) as fh:
-        rows = list(csv.reader(fh))
-    header, data = rows[0], np.array(rows[1:], dtype=float)
+    header, data = read_path_csv(out)
     tum = np.array([line.split() for line in open(os.path.join(out, "gripper.tum"))
                     if not line.startswith("#")], dtype=float)
     summary = json.load(open(os.path.join(out, "summary.json")))
@@ -78,7 +70,7 @@ def _independently_valid(problem, a) -> bool:
 def test_plan_end_to_end(tmp_path, config, planner):
     path = os.path.join(CONFIGS, f"{config}.yaml")
     out = tmp_path / "out"
-    res = rodplan("plan", path, "--planner", planner, "--time", 10, "--seed", 4, "--out", out)
+    res = rodplan_cli("plan", path, "--planner", planner, "--time", 10, "--seed", 4, "--out", out)
     assert res.returncode == 0, res.stderr
     assert "solved exactly" in res.stdout
     problem = load_problem(path)
@@ -119,7 +111,7 @@ def test_plan_end_to_end(tmp_path, config, planner):
 
 def test_figure1_is_one_straight_line(tmp_path):
     out = tmp_path / "f1"
-    res = rodplan("plan", os.path.join(CONFIGS, "figure1.yaml"), "--seed", 1, "--out", out)
+    res = rodplan_cli("plan", os.path.join(CONFIGS, "figure1.yaml"), "--seed", 1, "--out", out)
     assert res.returncode == 0, res.stderr
     _, data, tum, summary, _ = _read_outputs(out)
     assert summary["waypoints"] == 2  # start and goal: one straight line in the chart
@@ -132,7 +124,7 @@ def test_not_solved_exit_1_writes_summary_only(tmp_path):
     out = tmp_path / "o"
     out.mkdir()
     (out / "path.csv").write_text("stale\n")
-    res = rodplan("plan", os.path.join(CONFIGS, "far.yaml"), "--time", 1e-9, "--out", out)
+    res = rodplan_cli("plan", os.path.join(CONFIGS, "far.yaml"), "--time", 1e-9, "--out", out)
     assert res.returncode == 1, res.stderr
     assert "not solved" in res.stdout
     summary = json.load(open(out / "summary.json"))
@@ -193,7 +185,7 @@ def test_bad_input_exit_2_one_line(tmp_path, capsys, data, key):
 def test_bad_input_in_a_fresh_process(tmp_path):
     f = tmp_path / "p.yaml"
     f.write_text(yaml.safe_dump(_variant(**{"rod.stiffness": [1, -1, 1]})))
-    res = rodplan("plan", f, "--out", tmp_path / "o")
+    res = rodplan_cli("plan", f, "--out", tmp_path / "o")
     assert res.returncode == 2
     assert res.stderr == ("rodplan: rod.stiffness: must be three finite numbers > 0, got "
                           "[1, -1, 1]\n")
@@ -204,16 +196,72 @@ def test_bad_command_line_exit_2(tmp_path, capsys):
     assert main(["plan", f, "--planner", "NoSuchPlanner", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("rodplan: --planner: unknown planner") and err.count("\n") == 1
-    for bad in (["--time", "-3"], ["--time", "inf"], ["--seed", "x"], ["--seed", "-1"]):
-        with pytest.raises(SystemExit) as e:
-            main(["plan", f, *bad])
-        assert e.value.code == 2
+    for bad, what in ((["--time", "-3"], "a finite number > 0"),
+                      (["--time", "inf"], "a finite number > 0"),
+                      (["--seed", "x"], "an integer in [0, 4294967294]"),
+                      (["--seed", "-1"], "an integer in [0, 4294967294]"),
+                      (["--seed", "4294967295"], "an integer in [0, 4294967294]"),
+                      (["--resolution", "0"], "a finite number > 0")):
+        assert main(["plan", f, *bad, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err == f"rodplan: {bad[0]}: must be {what}, got {bad[1]!r}\n", err
+    assert not (tmp_path / "o").exists()
     assert main(["plan", str(tmp_path / "missing.yaml")]) == 2
     assert "cannot read" in capsys.readouterr().err
 
 
+def test_a_binary_problem_file_exits_2_with_one_line(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_bytes(bytes(range(256)))  # not UTF-8 from byte 0x80 on
+    for command in ("plan", "check", "benchmark"):
+        res = rodplan_cli(command, f, *(["--out", tmp_path / "o"] if command != "check" else []))
+        assert res.returncode == 2, res.stderr
+        assert res.stderr == (f"rodplan: {f}: not a text file in UTF-8 (byte 0x80 at line 2, "
+                              "offset 128)\n")
+    assert not (tmp_path / "o").exists()
+
+
+def test_planners_name_shows_defaults_and_ranges(capsys):
+    assert main(["planners", "RRTConnect"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("RRTConnect: 2 parameters")
+    # OMPL's RRTConnect: intermediate_states off (choices 0,1); range 0 until setup, then 0.2
+    # of the space's largest extent: the probe box [-1, 1]^6 has extent sqrt(6 * 2^2)
+    assert lines[1].split() == ["intermediate_states", "=", "0", "(0,1)"]
+    assert lines[2].split() == ["range", "=", "0", "->", f"{0.2 * 24 ** 0.5:g}", "at",
+                                "setup*", "(0.:1.:10000.)"]
+    assert lines[3].startswith("* OMPL chooses this value when the planner is set up")
+    assert main(["planners", "PRM"]) == 0
+    # PRM connects to 10 nearest neighbours (OMPL's magic::DEFAULT_NEAREST_NEIGHBORS)
+    assert capsys.readouterr().out.splitlines()[1].split() == [
+        "max_nearest_neighbors", "=", "0", "->", "10", "at", "setup*", "(8:1000)"]
+    assert main(["planners", "NoSuchPlanner"]) == 2
+    assert capsys.readouterr().err.startswith("rodplan: NAME: unknown planner 'NoSuchPlanner'")
+
+
+def test_compiling_is_announced_once_when_the_cache_is_cold(monkeypatch, capsys):
+    from rodplan import jit
+    from rodplan.commands.common import announce_compiling
+
+    assert jit.cache_is_cold() is False  # the suite has compiled and cached the kernels
+    monkeypatch.setattr(jit, "cache_is_cold", lambda: True)
+    announce_compiling(quiet=True)
+    assert capsys.readouterr().err == ""
+    announce_compiling(quiet=False)
+    err = capsys.readouterr().err
+    assert err.startswith("rodplan: compiling the numba kernels") and err.count("\n") == 1
+
+
+def test_a_fresh_numba_cache_is_cold(tmp_path):
+    code = "from rodplan.jit import cache_is_cold; print(cache_is_cold())"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert res.stdout == "True\n", res.stderr
+
+
 def test_check_reports_validity_and_reason(tmp_path, capsys):
-    res = rodplan("check", os.path.join(CONFIGS, "obstacles.yaml"))
+    res = rodplan_cli("check", os.path.join(CONFIGS, "obstacles.yaml"))
     assert res.returncode == 0 and res.stdout.splitlines() == ["start: valid", "goal: valid"]
     d = _variant(goal=[0.1, 0.2, 0.3, -100.0, 1.0, 1.0])
     f = tmp_path / "p.yaml"

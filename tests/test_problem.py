@@ -1,4 +1,4 @@
-"""Problem files (CONTRACT section 4): the loader accepts the configs and rejects every bad
+"""Problem files: the loader accepts the configs and rejects every bad
 input with one ProblemError line that names the key and shows the value found."""
 
 from __future__ import annotations
@@ -216,6 +216,18 @@ def test_file_errors(tmp_path):
     lst.write_text("- 1\n- 2\n")
     with pytest.raises(ProblemError, match="must be a mapping"):
         load_problem(lst)
+
+
+def test_a_file_that_is_not_utf8_is_named_with_the_byte(tmp_path):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"rod:\n  radius: 0.01\n\x89PNG\r\n")
+    with pytest.raises(ProblemError) as e:
+        load_problem(binary)
+    assert str(e.value) == f"{binary}: not a text file in UTF-8 (byte 0x89 at line 3, offset 20)"
+    latin1 = tmp_path / "latin1.yaml"
+    latin1.write_bytes("# Müller\n".encode("latin-1"))
+    with pytest.raises(ProblemError, match=r"byte 0xfc at line 1, offset 3\)$"):
+        load_problem(latin1)
 
 
 def test_check_states_off_and_replace(base):
