@@ -390,7 +390,7 @@ def claim_check(rows: np.ndarray, nbins: int = 12, min_count: int = 20) -> list[
 
 
 def write_csv(path: str, rows: np.ndarray) -> None:
-    """connection.csv (CONTRACT section 6), written to a temporary file and renamed."""
+    """connection.csv (header ``CSV_HEADER``), written to a temporary file and renamed."""
     tmp = path + ".tmp"
     try:
         with open(tmp, "w", newline="") as f:

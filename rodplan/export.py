@@ -1,4 +1,4 @@
-"""Output files of ``rodplan plan`` (CONTRACT section 5), written whole or not at all.
+"""Output files of ``rodplan plan`` (the README's Outputs), written whole or not at all.
 
 - ``path.csv``: ``s,waypoint,a1,...,a6``, one row per state of the dense path (first row the
   start, last row the goal for an exact solution); ``waypoint`` 1 on the planner's vertices.

@@ -1,7 +1,7 @@
 """Seeing a plan: storyboards, animations and the path in the chart (``rodplan show``).
 
 Everything renders headless (matplotlib's Agg backend) unless a window is asked for. Input is
-an output directory written by ``rodplan plan`` (CONTRACT section 5): path.csv, gripper.tum,
+an output directory written by ``rodplan plan`` (the README's Outputs): path.csv, gripper.tum,
 summary.json and shapes.npz; obstacles, the base pose and the radius come from summary.json.
 """
 

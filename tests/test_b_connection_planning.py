@@ -223,7 +223,7 @@ def test_rodplan_plan_with_b_writes_the_b_path(tmp_path, hop):
 
 
 def test_benchmark_with_b_reports_the_length_of_alpha(hop):
-    from rodplan.planning.benchmark import benchmark
+    from rodplan.planning.ompl_benchmark import benchmark
 
     r = benchmark(hop, ["LazyPRM"], runs=1, time_limit=10.0, seed=1)
     (run,) = r.runs

@@ -1,4 +1,4 @@
-"""``rodplan benchmark`` and rodplan.planning.benchmark: OMPL's benchmark log, read back by an
+"""``rodplan benchmark`` and rodplan.planning.ompl_benchmark: OMPL's benchmark log, read back by an
 independent reader of the format (tests/ompl_log_reader.py, the parsing rules of OMPL's
 ompl_benchmark_statistics.py), the summary against the log, the files and bad input."""
 
@@ -14,10 +14,10 @@ import yaml
 from conftest import rodplan_cli
 from ompl_log_reader import read_log
 
-from rodplan import benchmarks
+from rodplan import benchmark_stats
 from rodplan.cli import main
 from rodplan.freeconf import FreeConf
-from rodplan.planning.benchmark import benchmark, merge_logs
+from rodplan.planning.ompl_benchmark import benchmark, merge_logs
 from rodplan.problem import load_problem
 
 CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
@@ -80,7 +80,7 @@ def test_runs_have_sane_values(db, figure1):
 
 
 def test_summary_agrees_with_the_log(result, db):
-    rows = benchmarks.summarize(result)
+    rows = benchmark_stats.summarize(result)
     assert [r["planner"] for r in rows] == PLANNERS
     for k, row in enumerate(rows, start=1):
         runs = _rows(db, "SELECT solved, time, path_length_in_A, state_checks FROM runs "
@@ -125,7 +125,7 @@ def test_command_writes_the_log_summary_and_plot(tmp_path):
     assert (out / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with open(out / "summary.csv") as fh:
         table = list(csv.DictReader(fh))
-    assert list(table[0]) == list(benchmarks.COLUMNS)
+    assert list(table[0]) == list(benchmark_stats.COLUMNS)
     assert [r["planner"] for r in table] == ["LazyPRM", "RRTConnect"]
     assert all(r["runs"] == "2" for r in table)
     db = read_log((out / "benchmark.log").read_text())

@@ -1,4 +1,4 @@
-"""Equilibria with a given tip pose (CONTRACT section 6): Rod.equilibria_at."""
+"""Equilibria with a given tip pose: Rod.equilibria_at."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ planners on one problem, many runs each, with OMPL's Benchmark.
 
 Writes, all or none: ``DIR/benchmark.log`` (OMPL's benchmark log: ``ompl_benchmark_statistics.py``
 and Planner Arena read it), ``DIR/summary.csv`` (per planner statistics,
-:mod:`rodplan.benchmarks`) and ``DIR/benchmark.png`` (time and success per planner). Exit
+:mod:`rodplan.benchmark_stats`) and ``DIR/benchmark.png`` (time and success per planner). Exit
 status 0 when the benchmark ran (whatever the planners solved), 1 on a failure while running, 2
 on bad input.
 """
@@ -48,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def parse_planners(text: str) -> list[str]:
     """``P1,P2,...`` -> names, checked (InvalidInputError naming --planners)."""
-    from ..planning.benchmark import check_planners
+    from ..planning.ompl_benchmark import check_planners
 
     names = [n.strip() for n in str(text).split(",")]
     if any(not n for n in names):
@@ -60,9 +60,9 @@ def parse_planners(text: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import benchmarks
+    from .. import benchmark_stats
     from ..export import _write_text, write_atomically
-    from ..planning.benchmark import benchmark
+    from ..planning.ompl_benchmark import benchmark
 
     planners = parse_planners(args.planners)
     runs = option(args.runs, "--runs", checks.integer, int, low=1)
@@ -76,15 +76,15 @@ def run(args: argparse.Namespace) -> int:
     result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
                        simplify=not args.no_simplify, resolution=resolution,
                        progress=progress)
-    rows = benchmarks.summarize(result)
+    rows = benchmark_stats.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
     written = write_atomically(out, {
         "benchmark.log": _write_text(result.log),
-        "summary.csv": _write_text(benchmarks.summary_csv(rows)),
-        "benchmark.png": lambda path: benchmarks.plot(result, rows, path, title),
+        "summary.csv": _write_text(benchmark_stats.summary_csv(rows)),
+        "benchmark.png": lambda path: benchmark_stats.plot(result, rows, path, title),
     })
-    print(benchmarks.summary_table(rows))
+    print(benchmark_stats.summary_table(rows))
     print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
           f"{result.seed}); wrote {', '.join(written)}")
     return EXIT_OK

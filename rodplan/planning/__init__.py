@@ -7,7 +7,7 @@
   the dense B path of an edge.
 - :mod:`.registry`: every OMPL geometric planner by name, parameters via ``params()``.
 - :mod:`.solve`: ``plan(problem) -> PlanResult``.
-- :mod:`.benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
+- :mod:`.ompl_benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
   ``ompl.tools.Benchmark`` (its log format).
 """
 

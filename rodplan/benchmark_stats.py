@@ -1,5 +1,5 @@
 """Benchmark summaries (``rodplan benchmark``): per planner statistics of the runs recorded by
-:func:`rodplan.planning.benchmark.benchmark`, ``summary.csv`` and the plot ``benchmark.png``.
+:func:`rodplan.planning.ompl_benchmark.benchmark`, ``summary.csv`` and the plot ``benchmark.png``.
 
 The statistics are computed from the run properties as OMPL recorded them (the same values as in
 ``benchmark.log``):
