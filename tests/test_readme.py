@@ -9,6 +9,7 @@ keys are the loader's; nothing refers to a file the README cannot stand without.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import os
@@ -82,7 +83,11 @@ def test_the_command_table_shows_real_options():
     sub = next(a for a in parser._actions if a.dest == "command").choices
     assert sorted(name for name, _ in rows) == sorted(sub)
     for name, syntax in rows:
-        options = set(sub[name]._option_string_actions)
+        p = sub[name]
+        nested = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        if nested:  # `rodplan experiment connection ...`
+            p = nested[0].choices[syntax.split()[0]]
+        options = set(p._option_string_actions)
         for opt in re.findall(r"--[a-z-]+", syntax):
             assert opt in options, (name, opt)
 

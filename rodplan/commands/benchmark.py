@@ -15,14 +15,8 @@ import os
 
 from .. import checks
 from ..errors import InvalidInputError
-from .common import (
-    EXIT_OK,
-    Progress,
-    add_planning_options,
-    add_problem_argument,
-    load_problem,
-    option,
-)
+from . import common
+from .common import option
 
 HELP = "run several planners many times on a problem (OMPL's benchmark log)"
 
@@ -32,13 +26,13 @@ FILES = ("benchmark.log", "summary.csv", "benchmark.png")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_problem_argument(p)
+    common.add_problem_argument(p)
     p.add_argument("--planners", metavar="P1,P2,...", default=",".join(DEFAULT_PLANNERS),
                    help="OMPL geometric planners, comma-separated (default: %(default)s); the "
                         "file's planner.params apply to the file's planner.name")
     p.add_argument("--runs", metavar="N", default=str(DEFAULT_RUNS),
                    help="runs per planner (default: %(default)s)")
-    add_planning_options(
+    common.add_planning_options(
         p, time="time limit per run (default: the file's planner.time_limit)",
         seed="random seed of every planner's runs (default: the file's seed, else 0)",
         out="output directory (default: out/<problem file name>-benchmark)",
@@ -69,10 +63,10 @@ def run(args: argparse.Namespace) -> int:
     time_limit = option(args.time, "--time", checks.time_limit)
     seed = option(args.seed, "--seed", checks.seed, int)
     resolution = option(args.resolution, "--resolution", checks.number)
-    problem = load_problem(args.problem, args.quiet)
+    problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
-    progress = Progress(args.quiet)
+    progress = common.Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
                        simplify=not args.no_simplify, resolution=resolution,
                        progress=progress)
@@ -87,5 +81,5 @@ def run(args: argparse.Namespace) -> int:
     print(benchmark_stats.summary_table(rows))
     print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
           f"{result.seed}); wrote {', '.join(written)}")
-    return EXIT_OK
+    return common.EXIT_OK
 
