@@ -210,14 +210,14 @@ def test_bad_command_line_exit_2(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
-def test_a_binary_problem_file_exits_2_with_one_line(tmp_path):
+def test_a_binary_problem_file_exits_2_with_one_line(tmp_path, capsys):
     f = tmp_path / "p.yaml"
     f.write_bytes(bytes(range(256)))  # not UTF-8 from byte 0x80 on
     for command in ("plan", "check", "benchmark"):
-        res = rodplan_cli(command, f, *(["--out", tmp_path / "o"] if command != "check" else []))
-        assert res.returncode == 2, res.stderr
-        assert res.stderr == (f"rodplan: {f}: not a text file in UTF-8 (byte 0x80 at line 2, "
-                              "offset 128)\n")
+        out = ["--out", str(tmp_path / "o")] if command != "check" else []
+        assert main([command, str(f), *out]) == 2
+        assert capsys.readouterr().err == (
+            f"rodplan: {f}: not a text file in UTF-8 (byte 0x80 at line 2, offset 128)\n")
     assert not (tmp_path / "o").exists()
 
 

@@ -90,19 +90,20 @@ def test_show_writes_storyboard_chart_and_gif(planned, tmp_path):
     assert _rod_pixels(frame).sum() > 100
 
 
-def test_gif_without_a_file_name_goes_to_the_out_dir(planned, tmp_path):
+def test_gif_without_a_file_name_goes_to_the_out_dir(planned, tmp_path, capsys):
+    from rodplan.cli import main
+
     name, out = planned
     if name != "figure1":
         pytest.skip("one plan is enough")
     d = tmp_path / "o"
     shutil.copytree(out, d)
-    r = _rodplan("show", str(d), "--gif", "--frames", "3")
-    assert r.returncode == 0, r.stderr
-    assert f"{d / 'animation.gif'}" in r.stdout
+    assert main(["show", str(d), "--gif", "--frames", "1"]) == 2
+    assert capsys.readouterr().err == "rodplan: --frames: must be an integer >= 2, got '1'\n"
+    assert main(["show", str(d), "--gif", "--frames", "3"]) == 0
+    assert f"{d / 'animation.gif'}" in capsys.readouterr().out
     with Image.open(d / "animation.gif") as im:
         assert im.n_frames == 3
-    r = _rodplan("show", str(d), "--gif", "--frames", "1")
-    assert r.returncode == 2 and r.stderr == "rodplan: --frames: must be an integer >= 2, got '1'\n"
 
 
 def test_positions_in_shapes_match_the_gripper(planned):
