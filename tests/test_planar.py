@@ -317,6 +317,21 @@ def test_planar_self_collision_and_obstacle_reasons():
 
 
 # ---- the command line ----
+def test_the_readme_planar_example_loads():
+    """The README's planar problem-file example is a valid planar problem (states checked)."""
+    import re
+
+    from rodplan.planar_problem import PlanarProblem
+    from rodplan.problem import problem_from_dict
+
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    (block,) = [b for b in re.findall(r"^```yaml\n(.*?)^```", text, re.S | re.M)
+                if "planar: true" in b]
+    p = problem_from_dict(yaml.safe_load(block))
+    assert isinstance(p, PlanarProblem) and len(p.obstacles) == 3
+
+
+
 def test_figure3_plan_same_gripper_pose_two_equilibria(tmp_path):
     """The paper's Fig. 3: the plan starts and ends with the moving gripper in the same pose
     while the rod's equilibria differ; outputs in the planar format; rodplan show draws it."""
