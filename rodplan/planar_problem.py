@@ -23,13 +23,14 @@ from functools import cached_property
 
 import numpy as np
 
+from .checks import show as _show
 from .collision.planar import PlanarCollision, planar_obstacles_from_spec
 from .collision.sampling import curvature_bound
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConfResult
 from .mechanics.planar import PlanarRod, as_planar_points
 from .mechanics.rod import CHART_TOL
-from .problem import Problem, _fail, _number, _show, problem_from_dict, validate
+from .problem import Problem, _fail, _number, _vector, problem_from_dict, validate
 
 _TOP_KEYS = ("rod", "sampling", "start", "goal", "via", "planner", "local_connection",
              "obstacles", "seed")
@@ -150,8 +151,6 @@ class PlanarProblem(Problem):
 def _point(value, key: str) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == 3):
         raise _fail(key, "a planar rod's chart point must be 3 numbers [m, f1, f2]", value)
-    from .problem import _vector
-
     return _vector(value, key, 3)
 
 

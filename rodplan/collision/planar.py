@@ -19,11 +19,11 @@ segment geometry in numba (geometry.seg_seg and _point_seg2 with z = 0), no appr
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import checks
 from ..errors import InvalidInputError, ProblemError
 from . import geometry as _g
 from .checker import Clearance, ObstacleHit, RodCollision
@@ -66,7 +66,7 @@ class PlanarObstacle:
 
 
 def _real(x) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+    return checks.is_real(x) and math.isfinite(x)
 
 
 def _pair(v, key: str) -> np.ndarray:

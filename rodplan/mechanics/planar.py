@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import checks
 from ..errors import IntegrationError, InvalidInputError
 from . import planar_kernel as _pk
-from .rod import ACCURATE_ATOL, ACCURATE_RTOL, CHART_TOL, VERDICT_ATOL, VERDICT_RTOL, _check_scalar
+from .rod import ACCURATE_ATOL, ACCURATE_RTOL, CHART_TOL, VERDICT_ATOL, VERDICT_RTOL
 
 DIM = 3
 #: names of the chart's coordinates (path.csv columns a1, a2, a3)
@@ -105,9 +106,9 @@ class PlanarRod:
     dim = DIM
 
     def __init__(self, stiffness: float = 1.0, radius: float = 0.0, length: float = 1.0):
-        self.stiffness = _check_scalar("stiffness", stiffness, positive=True)
-        self.radius = _check_scalar("radius", radius, positive=False)
-        self.length = _check_scalar("length", length, positive=True)
+        self.stiffness = checks.number(stiffness, "`stiffness`")
+        self.radius = checks.number(radius, "`radius`", strict=False)
+        self.length = checks.number(length, "`length`")
         L = self.length
         self._k = 1.0 / self.stiffness
         self._to_unit = np.array([L, L * L, L * L])
