@@ -17,9 +17,10 @@ Pipeline (paper section 6.1):
    vertices on the straight line in A, which is not the edge's path).
 5. Dense interpolation at the motion-check resolution: the points of every segment are exactly
    those the motion validator tested (A: the straight line; B: alpha(s) of the continuation,
-   refined to the same resolution). Every output state is validated again with FREECONF;
-   if one fails after simplification the unsimplified path is used, and if that fails too the
-   result is not solved (and says which state failed).
+   refined to the same resolution), then refined until consecutive tips are close in the
+   gripper's space too (:mod:`rodplan.gripper_refine`). Every output state is validated again
+   with FREECONF; if one fails after simplification the unsimplified path is used, and if
+   that fails too the result is not solved (and says which state failed).
 6. The gripper trajectory beta(s) = base_pose tip(alpha(s)) (tips at the accurate tolerance of
    ``Rod.tip``; with B-connection it follows the straight lines in B between the vertices), and
    the rod's centre line at every output state, in the world frame.
@@ -37,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..gripper_refine import refine
 from ..problem import RECHECK_RTOL, SEED_MAX, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
@@ -352,6 +354,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
                 continue
         else:
             A, flags = densify(run.checker, W)
+        A, flags, tips = refine(problem.rod, A, flags)  # dense in the gripper's space too
         bad, why, pos = recheck(problem, A, n_nodes)
         if bad < 0:
             break
@@ -367,7 +370,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     result.waypoints = W
     result.path, result.is_waypoint = A, flags
     result.s, result.path_length_a = arclength(A)
-    result.tips = problem.rod.tip(A)
+    result.tips = tips
     result.gripper = problem.base_pose[None, :, :] @ result.tips
     R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
     result.positions = pos @ R.T + t
