@@ -106,6 +106,12 @@ def _plan_run(args: argparse.Namespace) -> int:
     from .problem import load_problem
 
     problem = load_problem(args.problem)
+    if problem.execution is not None:
+        from .timing import quasi_static_warning
+
+        warning = quasi_static_warning(problem.rod, problem.execution)
+        if warning:
+            _err(warning)
     if args.planner is not None:
         try:
             planner_class(args.planner)

@@ -29,7 +29,8 @@ import numpy as np
 from .errors import InvalidInputError
 from .lie import quaternion_xyzw_from_rotation
 
-PATH_FILES = ("path.csv", "gripper.tum", "shapes.npz")
+PATH_FILES = ("path.csv", "gripper.tum", "shapes.npz", "trajectory.csv", "joints.csv",
+              "trajectory.mcap")
 SUMMARY_FILE = "summary.json"
 CSV_HEADER = "s,waypoint,a1,a2,a3,a4,a5,a6"
 
@@ -190,4 +191,7 @@ def write_result(out_dir, result, problem=None) -> list[str]:
                                            a=result.path),
         **writers,
     }
+    from .ros_export import timed_writers  # trajectory.csv, joints.csv, trajectory.mcap
+
+    writers.update(timed_writers(result, problem))
     return write_atomically(out_dir, writers)

@@ -40,7 +40,7 @@ RECHECK_RTOL = 1e-6
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
-         "base_pose", "seed"),
+         "base_pose", "seed", "execution", "robot"),
     "rod": ("stiffness", "radius", "length"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
@@ -131,6 +131,21 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    execution: object = None  # rodplan.timing.Execution or None
+    robot: object = None  # rodplan.robot.Arm or None
+
+    @cached_property
+    def robot_check(self):
+        """The arm's part of validity (``rodplan.robot.check.RobotCheck``, its start joints
+        set from the start), or None without a robot."""
+        if self.robot is None:
+            return None
+        from .robot.check import RobotCheck
+
+        check = RobotCheck(self.robot, self.rod, self.base_pose, self.obstacles,
+                           self.freeconf.nodes_for)
+        check.set_start(self.start)
+        return check
 
     @cached_property
     def collision(self):
@@ -217,6 +232,8 @@ def state_verdict(p: Problem, a) -> tuple[bool, str]:
     if not stable[0]:
         return False, (f"unstable at t = {s_first[0] / p.rod.length:.4g} (conjugate point, "
                        f"Theorem 7, found at rtol {RECHECK_RTOL:g})")
+    if p.robot_check is not None:
+        return p.robot_check.verdict(a)
     return True, "valid"
 
 
@@ -275,11 +292,20 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         _mapping(base_d, "base_pose")
         base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
 
+    execution = robot = None
+    if top.get("execution") is not None:
+        from .timing import Execution
+
+        execution = Execution.from_spec(top["execution"])
+    if top.get("robot") is not None:
+        from .robot import Arm
+
+        robot = Arm.from_spec(top["robot"], base_dir)
     problem = Problem(
         rod=rod, moment_max=moment_max, force_max=force_max, start=start, goal=goal, via=via,
         planner=name, planner_params=dict(params), time_limit=time_limit,
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
-        seed=top.get("seed"),
+        seed=top.get("seed"), execution=execution, robot=robot,
     )
     return validate(problem, check_states=check_states)
 

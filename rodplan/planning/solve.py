@@ -77,6 +77,7 @@ class PlanResult:
             the time they took [s], motion checks.
         goal_distance: distance in the chart from the path's end to the goal.
         local_connection: 'A' or 'B' (paper section 5.5), the motion validator used.
+        joints: (k, nq) the arm's joints at each state (with a robot; else empty).
     """
 
     solved: bool
@@ -103,6 +104,7 @@ class PlanResult:
     motions: int = 0
     goal_distance: float = math.inf
     local_connection: str = "A"
+    joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def checks_per_second(self) -> float:
@@ -132,7 +134,7 @@ class _Run:
         self.first_solution = first_solution
         self.progress = progress
         kw = {} if stride is None else {"stride": stride}
-        self.checker = Checker(problem.freeconf, resolution, **kw)
+        self.checker = Checker(problem.freeconf, resolution, extra=problem.robot_check, **kw)
         self.space = make_space(problem.moment_max, problem.force_max)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker)
@@ -356,6 +358,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             A, flags = densify(run.checker, W)
         A, flags, tips = refine(problem.rod, A, flags)  # dense in the gripper's space too
         bad, why, pos = recheck(problem, A, n_nodes)
+        if bad < 0 and problem.robot_check is not None:  # the arm along the output path
+            joints, bad, why = track_output(problem, tips, pos)
         if bad < 0:
             break
         failures.append(f"state {bad} of {len(A)} of the {'simplified' if simplified else 'raw'}"
@@ -371,6 +375,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     result.path, result.is_waypoint = A, flags
     result.s, result.path_length_a = arclength(A)
     result.tips = tips
+    if problem.robot_check is not None:
+        result.joints = joints
     result.gripper = problem.base_pose[None, :, :] @ result.tips
     R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
     result.positions = pos @ R.T + t
@@ -397,6 +403,15 @@ def recheck(problem: Problem, A: np.ndarray, n_nodes: int) -> tuple[int, str, np
     t = s_first[bad] / problem.rod.length
     return bad, (f"unstable at t = {t:.4g} at rtol {RECHECK_RTOL:g} (a conjugate point "
                  "FREECONF's faster verdict missed)"), pos
+
+
+def track_output(problem: Problem, tips: np.ndarray, pos: np.ndarray):
+    """The arm's joints along the output path from the start's (``RobotCheck.track``):
+    (joints, index of the first failing state or -1, why)."""
+    R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
+    check = problem.robot_check
+    joints, bad, why = check.track(problem.base_pose @ tips, pos @ R.T + t, check.q_ref)
+    return joints, bad, (f"the arm along the path: {why}" if bad >= 0 else "")
 
 
 def _join(legs_W: list[np.ndarray]) -> np.ndarray:

@@ -81,14 +81,19 @@ class Checker:
         resolution: largest chart distance between tested points of a segment (> 0).
         stride: the first batch of a segment holds every stride-th point (>= 1; 1 checks the
             whole segment in one batch).
+        extra: None, or a further check of states and motions valid for FREECONF, with
+            ``states(A) -> ok (k,)`` and ``motion(a0, P) -> bool`` (P the tested points);
+            the arm's, ``rodplan.robot.check.RobotCheck``.
     """
 
-    def __init__(self, freeconf: FreeConf, resolution: float, stride: int = DEFAULT_STRIDE):
+    def __init__(self, freeconf: FreeConf, resolution: float, stride: int = DEFAULT_STRIDE,
+                 extra=None):
         if not (resolution > 0 and math.isfinite(resolution)):
             raise ValueError(f"`resolution` must be a finite number > 0, got {resolution!r}")
         self.freeconf = freeconf
         self.resolution = float(resolution)
         self.stride = max(1, int(stride))
+        self.extra = extra
         self.checks = 0
         self.batches = 0
         self.motions = 0
@@ -103,11 +108,14 @@ class Checker:
         #: called after every FREECONF batch (plan() reports progress from it)
         self.on_batch: Callable[[], None] | None = None
 
-    def check(self, A: np.ndarray, screen: bool = True) -> np.ndarray:
+    def check(self, A: np.ndarray, screen: bool = True, extra: bool = True) -> np.ndarray:
         """FREECONF of (k, 6) points -> ok (k,), counted and timed (``screen``: see
-        ``FreeConf.check_batch``; False for the points of a motion)."""
+        ``FreeConf.check_batch``; False for the points of a motion), then the extra check
+        (``extra``: False for the points of a motion, which :meth:`motion` checks)."""
         t0 = time.perf_counter()
         ok, _ = self.freeconf.check_batch(A, screen=screen)
+        if extra and self.extra is not None and ok.any():
+            ok[ok] = self.extra.states(A[ok])
         self.seconds += time.perf_counter() - t0
         self.checks += len(A)
         self.batches += 1
@@ -117,7 +125,7 @@ class Checker:
 
     def _check_motion_points(self, P: np.ndarray) -> np.ndarray:
         """FREECONF of points of a motion, screening or not by the recent valid share."""
-        ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW)
+        ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW, extra=False)
         if len(ok):
             self.motion_valid_share += MOTION_EMA * (float(ok.mean()) - self.motion_valid_share)
         return ok
@@ -164,6 +172,8 @@ class Checker:
         self.motions += 1
         P = self.segment(a0, a1)
         j = self.first_invalid(P, need_first)
+        if j < 0 and self.extra is not None and not self.extra.motion(a0, P):
+            return False, 0.0
         if j < 0:
             self.valid_motions += 1
             return True, 1.0
