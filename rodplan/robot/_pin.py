@@ -9,7 +9,6 @@ try:
     import pinocchio
 except ModuleNotFoundError:  # pragma: no cover - depends on how the environment was made
     import cmeel_pth  # noqa: F401 - appends cmeel.prefix's site-packages to sys.path
-
     import pinocchio
 
 pin = pinocchio

@@ -157,8 +157,9 @@ class Arm:
                 raise ProblemError(f"robot.{k}: unknown key {k!r}; valid keys of robot: "
                                    f"{', '.join(ROBOT_KEYS)}")
         if ("model" in spec) == ("urdf" in spec):
+            given = sorted(k for k in spec if k in ("model", "urdf"))
             raise ProblemError("robot: give exactly one of robot.model (ur5, panda) and "
-                               f"robot.urdf, got {sorted(k for k in spec if k in ('model', 'urdf'))}")
+                               f"robot.urdf, got {given}")
         if "model" in spec:
             if not isinstance(spec["model"], str):
                 raise ProblemError(f"robot.model: must be a model name, got {spec['model']!r}")
