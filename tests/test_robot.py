@@ -1,0 +1,219 @@
+"""From a gripper path to robot motion: timing, the arm's joints, the ROS 2 bag.
+
+Independent references: forward kinematics by a few lines of URDF parsing here (joint origins
+and axes multiplied out with scipy, no Pinocchio); speeds and accelerations by finite
+differences of trajectory.csv; the bag read back with rosbags' own Reader; penetration of the
+table by the lowest vertex of every collision mesh (a convex half-space test, no FCL).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+from rodplan.cli import main
+from rodplan.problem import load_problem
+from rodplan.robot.check import MAX_JOINT_STEP
+
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+UR5 = os.path.join(ROOT, "configs", "ur5.yaml")
+TOL_FK = 1e-6
+
+
+@pytest.fixture(scope="module")
+def ur5_plan(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ur5")
+    assert main(["plan", UR5, "--out", str(out), "--quiet"]) == 0
+    problem = load_problem(UR5)
+    traj = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    with open(out / "joints.csv") as fh:
+        header = fh.readline().strip().split(",")
+    joints = np.loadtxt(out / "joints.csv", delimiter=",", skiprows=1)
+    return problem, out, traj, header, joints
+
+
+def _urdf_fk(urdf: str, tip_link: str):
+    """q -> (4, 4) base_link-root <- tip_link from the URDF's joints (revolute only)."""
+    root = ET.parse(urdf).getroot()
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}
+    chain = []
+    link = tip_link
+    while link in by_child:
+        j = by_child[link]
+        chain.append(j)
+        link = j.find("parent").get("link")
+    chain.reverse()
+
+    def origin(j):
+        o = j.find("origin")
+        T = np.eye(4)
+        if o is not None:
+            T[:3, :3] = Rotation.from_euler("xyz", [float(x) for x in
+                                                    o.get("rpy", "0 0 0").split()]).as_matrix()
+            T[:3, 3] = [float(x) for x in o.get("xyz", "0 0 0").split()]
+        return T
+
+    def fk(q: dict) -> np.ndarray:
+        T = np.eye(4)
+        for j in chain:
+            T = T @ origin(j)
+            if j.get("type") == "revolute":
+                axis = np.array([float(x) for x in j.find("axis").get("xyz").split()])
+                R = np.eye(4)
+                R[:3, :3] = Rotation.from_rotvec(axis * q[j.get("name")]).as_matrix()
+                T = T @ R
+        return T
+
+    return fk
+
+
+def _poses(traj: np.ndarray) -> np.ndarray:
+    T = np.tile(np.eye(4), (len(traj), 1, 1))
+    T[:, :3, :3] = Rotation.from_quat(traj[:, 5:9]).as_matrix()
+    T[:, :3, 3] = traj[:, 2:5]
+    return T
+
+
+def test_trajectory_rows_are_the_gripper_path(ur5_plan):
+    problem, out, traj, _, _ = ur5_plan
+    tum = np.loadtxt(out / "gripper.tum")
+    assert len(traj) == len(tum)
+    assert np.allclose(traj[:, 1], tum[:, 0]) and np.allclose(traj[:, 2:], tum[:, 1:])
+    assert traj[0, 0] == 0.0 and np.all(np.diff(traj[:, 0]) > 0)
+
+
+def test_fk_of_every_joint_row_is_the_gripper_pose(ur5_plan):
+    problem, _, traj, header, joints = ur5_plan
+    arm = problem.robot
+    assert header == ["t", *arm.joint_names]
+    assert np.array_equal(joints[:, 0], traj[:, 0])
+    fk = _urdf_fk(arm.urdf, arm.tool_link)
+    T_grip = _poses(traj)
+    worst = 0.0
+    for row, T in zip(joints, T_grip, strict=True):
+        q = dict(zip(arm.joint_names, row[1:], strict=True))
+        T_fk = arm.base_pose @ fk(q) @ arm.tool_offset
+        worst = max(worst, float(np.abs(T_fk - T).max()))
+    assert worst < TOL_FK
+
+
+def test_joints_within_limits_and_continuous(ur5_plan):
+    problem, _, _, _, joints = ur5_plan
+    arm, Q = problem.robot, joints[:, 1:]
+    assert np.all(Q >= arm.lower) and np.all(Q <= arm.upper)
+    assert np.abs(np.diff(Q, axis=0)).max() <= MAX_JOINT_STEP
+    # the first row is the start's joints
+    assert np.allclose(Q[0], problem.robot_check.q_ref)
+
+
+def test_speed_and_acceleration_limits_by_finite_differences(ur5_plan):
+    problem, _, traj, _, _ = ur5_plan
+    lim = problem.execution
+    t, T = traj[:, 0], _poses(traj)
+    dt = np.diff(t)
+    v = np.diff(T[:, :3, 3], axis=0) / dt[:, None]
+    rel = Rotation.from_matrix(np.einsum("kji,kjl->kil", T[:-1, :3, :3], T[1:, :3, :3]))
+    w = np.einsum("kij,kj->ki", T[:-1, :3, :3], rel.as_rotvec()) / dt[:, None]  # world
+    tm = 0.5 * (t[1:] + t[:-1])
+    a = np.diff(v, axis=0) / np.diff(tm)[:, None]
+    al = np.diff(w, axis=0) / np.diff(tm)[:, None]
+    ratios = [np.linalg.norm(v, axis=1).max() / lim.max_speed,
+              np.linalg.norm(w, axis=1).max() / lim.max_angular_speed,
+              np.linalg.norm(a, axis=1).max() / lim.max_acceleration,
+              np.linalg.norm(al, axis=1).max() / lim.max_angular_acceleration]
+    assert max(ratios[:2]) <= 1.0 + 1e-6, ratios
+    assert max(ratios[2:]) <= 1.0, ratios
+    # time-optimal: some limit is nearly reached (bang-bang along the path)
+    assert max(ratios) > 0.9, ratios
+
+
+def test_bag_reads_back_the_same_trajectory(ur5_plan):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    problem, out, traj, header, joints = ur5_plan
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    msgs = {}
+    with Reader(out / "trajectory.mcap") as r:
+        for conn, _, raw in r.messages():
+            msgs[conn.topic] = (conn.msgtype, ts.deserialize_cdr(raw, conn.msgtype))
+    assert {k: v[0] for k, v in msgs.items()} == {
+        "/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+        "/gripper_trajectory": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+        "/gripper_path": "nav_msgs/msg/Path"}
+    jt = msgs["/joint_trajectory"][1]
+    assert list(jt.joint_names) == header[1:]
+    assert np.array_equal(np.array([p.positions for p in jt.points]), joints[:, 1:])
+    tj = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in jt.points])
+    assert np.abs(tj - traj[:, 0]).max() < 1e-9
+    md = msgs["/gripper_trajectory"][1]
+    pos = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
+                     p.transforms[0].translation.z] for p in md.points])
+    quat = np.array([[p.transforms[0].rotation.x, p.transforms[0].rotation.y,
+                      p.transforms[0].rotation.z, p.transforms[0].rotation.w] for p in md.points])
+    assert np.array_equal(pos, traj[:, 2:5]) and np.array_equal(quat, traj[:, 5:9])
+    path = msgs["/gripper_path"][1]
+    assert len(path.poses) == len(traj) and path.header.frame_id == "world"
+    assert path.poses[-1].pose.position.x == traj[-1, 2]
+
+
+def test_arm_never_enters_the_table(ur5_plan):
+    import trimesh
+
+    problem, _, _, _, joints = ur5_plan
+    arm = problem.robot
+    table = problem.obstacles[0]
+    top = table.pose[2, 3] + 0.5 * table.size[2]
+    verts = {}
+    for g in arm.geom.geometryObjects:
+        if os.path.isfile(g.meshPath):
+            v = np.asarray(trimesh.load(g.meshPath, force="mesh").vertices) * g.meshScale
+        else:  # a box primitive (UR5's ee_link): its corners
+            h = np.asarray(g.geometry.halfSide)
+            v = np.array(np.meshgrid(*[[-x, x] for x in h])).reshape(3, -1).T
+        verts[g.name] = v
+    lowest = math.inf
+    for q in joints[:, 1:]:
+        for g, T in zip(arm.geom.geometryObjects, arm.geometry_poses(q), strict=True):
+            lowest = min(lowest, float((verts[g.name] @ T[:3, :3].T + T[:3, 3])[:, 2].min()))
+    assert lowest > top
+
+
+def _write(tmp_path, data) -> str:
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump(data))
+    return str(f)
+
+
+@pytest.mark.parametrize("change, expect", [
+    ({"model": "ur10"}, "robot.model: unknown model 'ur10'"),
+    ({"model": None, "urdf": "nowhere/arm.urdf"}, "robot.urdf: no such file"),
+    ({"tool_link": "hand"}, "robot.tool_link: no frame 'hand'"),
+    ({"base_pose": {"position": [5.0, 0.0, 0.0]}}, "start: not a valid configuration: the "
+                                                   "start is not valid for the arm: the arm "
+                                                   "cannot reach"),
+    ({"colour": "red"}, "robot.colour: unknown key"),
+])
+def test_bad_robot_input_one_line_exit_2(tmp_path, capsys, change, expect):
+    data = yaml.safe_load(open(UR5))
+    data["robot"].update(change)
+    data["robot"] = {k: v for k, v in data["robot"].items() if v is not None}
+    assert main(["plan", _write(tmp_path, data), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rodplan: ") and expect in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_execution_input_one_line_exit_2(tmp_path, capsys):
+    data = yaml.safe_load(open(UR5))
+    data["execution"]["max_speed"] = -1
+    assert main(["plan", _write(tmp_path, data)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "rodplan: execution.max_speed: must be a finite number > 0, got -1"
