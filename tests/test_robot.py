@@ -217,3 +217,190 @@ def test_bad_execution_input_one_line_exit_2(tmp_path, capsys):
     assert main(["plan", _write(tmp_path, data)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == "rodplan: execution.max_speed: must be a finite number > 0, got -1"
+
+
+def _straight_line_joints(problem):
+    from rodplan.gripper_refine import refine
+    from rodplan.planning.validity import Checker, default_resolution
+
+    check = problem.robot_check
+    P = Checker(problem.freeconf, default_resolution(problem.rod)).segment(problem.start,
+                                                                            problem.goal)
+    A, _, tips = refine(problem.rod, np.vstack([problem.start, P]), np.zeros(len(P) + 1, bool))
+    Q, bad, _ = check.track(problem.base_pose @ tips, None, check.q_ref)
+    return P, Q, bad
+
+
+@pytest.mark.slow
+def test_plans_around_poses_out_of_reach(tmp_path):
+    """The UR5 with its elbow limited to 1.76 rad (a copy of its URDF): start (elbow 1.71)
+    and goal (1.67) stay reachable, but the straight line's gripper poses need up to 1.81 on
+    this branch, so the straight line is out of reach and the planner goes around."""
+    from rodplan.robot.arm import model_urdf
+
+    data = yaml.safe_load(open(UR5))
+    problem = load_problem(UR5)
+    P, Q, bad = _straight_line_joints(problem)
+    elbow = problem.robot.joint_names.index("elbow_joint")
+    limit = 1.76
+    assert bad < 0 and max(Q[0, elbow], Q[-1, elbow]) < limit - 0.03
+    assert Q[:, elbow].max() > limit + 0.03
+    urdf, _, pkg = model_urdf("ur5")
+    text = open(urdf).read().replace("package://", pkg + "/")
+    root = ET.fromstring(text)
+    for j in root.findall("joint"):
+        if j.get("name") == "elbow_joint":
+            j.find("limit").set("upper", repr(limit))
+    (tmp_path / "ur5_short.urdf").write_bytes(ET.tostring(root))
+    data["robot"] = {**{k: v for k, v in data["robot"].items() if k != "model"},
+                     "urdf": "ur5_short.urdf"}
+    data["planner"] = {"name": "PRM", "time_limit": 30}
+    f = _write(tmp_path, data)
+    short = load_problem(f)
+    assert short.robot.upper[elbow] == limit
+    assert not short.robot_check.motion(short.start, P)  # the straight line is out of reach
+    assert main(["plan", f, "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    joints = np.loadtxt(tmp_path / "o" / "joints.csv", delimiter=",", skiprows=1)[:, 1:]
+    path = np.loadtxt(tmp_path / "o" / "path.csv", delimiter=",", skiprows=1)
+    assert joints[:, elbow].max() <= limit
+    assert np.abs(np.diff(joints, axis=0)).max() <= MAX_JOINT_STEP
+    assert path[:, 1].sum() > 2  # not the straight line: at least one vertex between
+
+
+def _arm_points(arm, q) -> np.ndarray:
+    """Vertices of the arm's collision meshes in the world at joints q."""
+    import trimesh
+
+    if not hasattr(arm, "_test_vertices"):
+        arm._test_vertices = [
+            np.asarray(trimesh.load(g.meshPath, force="mesh").vertices) * g.meshScale
+            if os.path.isfile(g.meshPath) else np.zeros((0, 3)) for g in arm.geom.geometryObjects]
+    return np.vstack([v @ T[:3, :3].T + T[:3, 3]
+                      for v, T in zip(arm._test_vertices, arm.geometry_poses(q), strict=True)])
+
+
+def _sphere_on_the_arm(problem, Q):
+    """A sphere on the arm's surface at the middle of the joint path Q, centred at the
+    vertex farthest from the arm at both ends, radius 0.4 of that distance (at most 5 cm)."""
+    mid = _arm_points(problem.robot, Q[len(Q) // 2])
+    ends = np.vstack([_arm_points(problem.robot, Q[0]), _arm_points(problem.robot, Q[-1])])
+    d = np.array([np.linalg.norm(ends - p, axis=1).min() for p in mid[::7]])
+    k = int(np.argmax(d))
+    return {"type": "sphere", "radius": float(min(0.4 * d[k], 0.05)),
+            "position": [float(x) for x in mid[::7][k]]}
+
+
+@pytest.mark.slow
+def test_arm_links_never_pass_through_an_obstacle(tmp_path):
+    """A sphere where the forearm passes on the straight line: the motion check rejects the
+    straight line, and on the planned path no collision mesh comes within the sphere
+    (the exact distance from the centre to each mesh's triangles, no FCL)."""
+    import trimesh
+
+    data = yaml.safe_load(open(UR5))
+    problem = load_problem(UR5)
+    P, Q, _ = _straight_line_joints(problem)
+    sphere = _sphere_on_the_arm(problem, Q)
+    data["obstacles"].append(sphere)
+    data["planner"] = {"name": "PRM", "time_limit": 30}
+    f = _write(tmp_path, data)
+    blocked = load_problem(f)
+    assert not blocked.robot_check.motion(blocked.start, P)
+    assert main(["plan", f, "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    joints = np.loadtxt(tmp_path / "o" / "joints.csv", delimiter=",", skiprows=1)[:, 1:]
+    arm = blocked.robot
+    meshes = [trimesh.load(g.meshPath, force="mesh") if os.path.isfile(g.meshPath) else None
+              for g in arm.geom.geometryObjects]
+    c = np.array(sphere["position"])
+    nearest = math.inf
+    for q in joints:
+        for g, m, T in zip(arm.geom.geometryObjects, meshes, arm.geometry_poses(q), strict=True):
+            if m is None:
+                continue
+            tri = (np.asarray(m.vertices) * g.meshScale)[np.asarray(m.faces)]
+            nearest = min(nearest, _point_mesh_distance(np.linalg.solve(T, np.r_[c, 1.0])[:3],
+                                                        tri))
+    assert nearest > sphere["radius"]
+
+
+def _segment_distance(p, a, b):
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(np.einsum("ij,ij->i", d, d),
+                                                            1e-300), 0.0, 1.0)
+    return np.linalg.norm(a + t[:, None] * d - p, axis=1)
+
+
+def _point_mesh_distance(p: np.ndarray, tri: np.ndarray) -> float:
+    """Exact distance from a point to a triangle soup (k, 3, 3): the foot of the
+    perpendicular where it falls inside a triangle, else the nearest edge."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.maximum(np.einsum("ij,ij->i", n, n), 1e-300)
+    h = np.einsum("ij,ij->i", p - a, n) / nn
+    f = p - h[:, None] * n  # foot on each plane
+    inside = np.ones(len(tri), bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ij,ij->i", np.cross(v - u, f - u), n) >= 0
+    d_plane = np.where(inside, np.abs(h) * np.sqrt(nn), np.inf)
+    d_edge = np.minimum.reduce([_segment_distance(p, a, b), _segment_distance(p, b, c),
+                                _segment_distance(p, c, a)])
+    return float(np.min(np.minimum(d_plane, d_edge)))
+
+
+def test_straight_line_through_an_arm_link_is_rejected():
+    problem = load_problem(UR5)
+    P, Q, bad = _straight_line_joints(problem)
+    assert bad < 0 and problem.robot_check.motion(problem.start, P)
+    sphere = _sphere_on_the_arm(problem, Q)
+    from rodplan.collision import obstacles_from_spec
+
+    check = type(problem.robot_check)(problem.robot, problem.rod, problem.base_pose,
+                                      [*problem.obstacles, *obstacles_from_spec([sphere])],
+                                      problem.freeconf.nodes_for)
+    check.set_start(problem.start)
+    assert check.q_ref is not None and not check.motion(problem.start, P)
+
+
+def _line(D: float, angle: float, n: int = 301) -> np.ndarray:
+    T = np.tile(np.eye(4), (n, 1, 1))
+    x = np.linspace(0.0, 1.0, n)
+    T[:, 0, 3] = D * x
+    T[:, :3, :3] = Rotation.from_rotvec(np.outer(x * angle, [0.0, 0.0, 1.0])).as_matrix()
+    return T
+
+
+@pytest.mark.parametrize("D, angle, expect", [
+    (0.3, 0.0, 0.3 / 0.05 + 0.05 / 0.2),   # translation: cruise at v, ramps of v / a
+    (0.0, 1.0, 1.0 / 0.5 + 0.5 / 2.0),     # rotation about z: the same with omega, alpha
+    (0.004, 0.0, 2 * math.sqrt(0.004 / 0.2)),  # too short to reach v: bang-bang, 2 sqrt(D / a)
+])
+def test_topp_ra_matches_the_analytic_time_optimal_profile(D, angle, expect):
+    """Rest to rest along a line: the minimum time of a trapezoidal (or triangular) profile.
+    The polytope bound on the acceleration's norm gives away at most 3.7 %."""
+    from rodplan.timing import Execution, time_path
+
+    lim = Execution(0.05, 0.5, 0.2, 2.0)
+    t = time_path(_line(D, angle), lim)
+    slack = 1 / math.sqrt(0.963)  # the ramps' time with 3.7 % less acceleration
+    assert expect * 0.999 <= t[-1] <= expect * slack * 1.01
+
+
+def test_lowest_frequency_and_quasi_static_warning():
+    import types
+
+    from rodplan import Rod
+    from rodplan.timing import Execution, lowest_frequency, quasi_static_warning
+
+    rod = Rod((1.0, 1.0, 1.0), 0.01, 1.0)
+    # the paper's rod as a steel wire: EI = E pi r^4 / 4 = 1 N m^2 with E = 200 GPa
+    r = (4.0 / (math.pi * 200e9)) ** 0.25
+    mu = 7850.0 * math.pi * r * r
+    w1 = 22.3732854 * math.sqrt(1.0 / mu)  # (beta_1 L)^2 of the clamped-clamped beam
+    assert lowest_frequency(rod)[0] == pytest.approx(w1, rel=1e-6)
+    assert quasi_static_warning(rod, Execution(0.05, 0.5, 0.2, 2.0)) is None
+    slow_limit = 0.01 * w1 ** 2  # a / w1^2 = 0.01 L
+    assert quasi_static_warning(rod, Execution(0.05, 0.5, 0.9 * slow_limit, 0.1)) is None
+    msg = quasi_static_warning(rod, Execution(0.05, 0.5, 1.1 * slow_limit, 0.1))
+    assert msg.startswith("warning: ") and "\n" not in msg
+    heavy = types.SimpleNamespace(stiffness=rod.stiffness, length=1.0, weight=9.80665)
+    assert lowest_frequency(heavy)[0] == pytest.approx(22.3732854, rel=1e-6)  # mu = 1 kg/m
