@@ -17,7 +17,7 @@ planner:
 base_pose:                     # the fixed gripper, 0.5 m in front of the arm, 0.5 m up
   position: [0.4, 0.3, 0.5]
 obstacles:
-  - {type: box, size: [1.6, 1.6, 0.1], position: [0.2, 0.0, -0.055]}   # the table, top at z = -5 mm
+  - {type: box, size: [1.0, 1.0, 0.1], position: [0.25, 0.2, -0.055]}   # the table, top at z = -5 mm
 execution: {max_speed: 0.05, max_angular_speed: 0.5, max_acceleration: 0.2, max_angular_acceleration: 2.0}
 robot:
   model: ur5

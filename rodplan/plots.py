@@ -34,6 +34,7 @@ class PlanOutput:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     radius: float = 0.0
     bounds: tuple[float, float] | None = None
+    arm: np.ndarray | None = None  # (k, m, 3) the arm's skeleton per row (with joints.csv)
 
 
 def load_plan_output(out_dir: str) -> PlanOutput:
@@ -87,6 +88,10 @@ def _attach_problem(out: PlanOutput, path: str) -> None:
     out.base_pose = np.eye(4) if bp is None else np.asarray(bp, float)
     out.radius = float(prob.rod.radius)
     out.bounds = (float(prob.moment_max), float(prob.force_max))
+    if getattr(prob, "robot", None) is not None:
+        from .robot.draw import arm_skeletons
+
+        out.arm = arm_skeletons(prob.robot, out.out_dir, len(out.s))
 
 
 # ---- drawing ----
@@ -111,6 +116,8 @@ def _pose_from_tum(row: np.ndarray) -> np.ndarray:
 
 def _scene_limits(out: PlanOutput) -> tuple[np.ndarray, float]:
     pts = [out.positions.reshape(-1, 3), out.gripper[:, :3], out.base_pose[None, :3, 3]]
+    if out.arm is not None:
+        pts.append(out.arm.reshape(-1, 3))
     for ob in out.obstacles:
         c, r = _obstacle_sphere(ob)
         pts.append(np.array([c - r, c + r]))
@@ -258,6 +265,10 @@ def draw_state(ax, out: PlanOutput, k: int, centre, half) -> None:
     _setup_axes(ax, centre, half)
     _draw_obstacles(ax, out)
     _draw_rod(ax, out.positions[k], out.radius, half, _view_dir(ax))
+    if out.arm is not None:
+        from .robot.draw import draw_arm
+
+        draw_arm(ax, out.arm[k])
     size = 0.15 * half
     _draw_frame(ax, out.base_pose, size)
     _draw_frame(ax, _pose_from_tum(out.gripper[k]), size)

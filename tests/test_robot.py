@@ -404,3 +404,28 @@ def test_lowest_frequency_and_quasi_static_warning():
     assert msg.startswith("warning: ") and "\n" not in msg
     heavy = types.SimpleNamespace(stiffness=rod.stiffness, length=1.0, weight=9.80665)
     assert lowest_frequency(heavy)[0] == pytest.approx(22.3732854, rel=1e-6)  # mu = 1 kg/m
+
+
+def test_show_draws_the_arm(ur5_plan, tmp_path):
+    from rodplan import plots
+
+    problem, out, traj, _, joints = ur5_plan
+    shown = plots.load_plan_output(str(out))
+    assert shown.arm is not None and shown.arm.shape[0] == len(traj)
+    # the skeleton starts at the arm's base and ends at the moving gripper
+    assert np.allclose(shown.arm[:, 0], problem.robot.base_pose[:3, 3])
+    assert np.abs(shown.arm[:, -1] - traj[:, 2:5]).max() < TOL_FK
+    png = plots.storyboard(shown, str(tmp_path / "sb.png"), rows=1, cols=2)
+    assert os.path.getsize(png) > 10_000
+
+
+def test_quasi_static_warning_is_one_line_on_stderr(tmp_path, capsys):
+    data = yaml.safe_load(open(os.path.join(ROOT, "configs", "figure1.yaml")))
+    data["execution"] = {"max_speed": 0.05, "max_angular_speed": 0.5,
+                         "max_acceleration": 500.0, "max_angular_acceleration": 2.0}
+    main(["plan", _write(tmp_path, data), "--out", str(tmp_path / "o"), "--time", "0.01",
+          "--quiet"])
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("rodplan: warning: execution limits too fast for the "
+                             "quasi-static model")
+    assert "no rod.weight: assumed a steel wire" in err[0]

@@ -279,6 +279,15 @@ class Arm:
         return [(f.name, self.base_pose @ d.oMf[i].homogeneous)
                 for i, f in enumerate(m.frames) if f.type == pin.FrameType.BODY]
 
+    def skeleton(self, q) -> np.ndarray:
+        """(m, 3) world points of a link-frame skeleton at q: the arm's base, each joint's
+        origin in chain order, the moving gripper."""
+        pin, m, d = self._pin, self.model, self.data
+        pin.framesForwardKinematics(m, d, np.asarray(q, dtype=float))
+        P = [np.zeros(3)] + [d.oMi[j].translation for j in range(1, m.njoints)]
+        P.append(d.oMf[self.frame].translation)
+        return np.asarray(P) @ self.base_pose[:3, :3].T + self.base_pose[:3, 3]
+
     def geometry_poses(self, q) -> list[np.ndarray]:
         """(4, 4) world <- collision shape, for each of ``geom.geometryObjects``."""
         pin, m, d = self._pin, self.model, self.data
