@@ -429,3 +429,26 @@ def test_quasi_static_warning_is_one_line_on_stderr(tmp_path, capsys):
     assert err[0].startswith("rodplan: warning: execution limits too fast for the "
                              "quasi-static model")
     assert "no rod.weight: assumed a steel wire" in err[0]
+
+
+@pytest.mark.parametrize("model, n", [("ur5", 6), ("panda", 7)])
+def test_models_fk_against_the_urdf_and_ik_round_trip(model, n):
+    from rodplan.robot import Arm
+
+    offset = {"position": [0.01, 0.0, 0.05], "quaternion": [0, 0.7071067811865476, 0,
+                                                            0.7071067811865476]}
+    arm = Arm.from_spec({"model": model, "tool_offset": offset,
+                         "base_pose": {"position": [0.1, -0.2, 0.3],
+                                       "quaternion": [0, 0, 0.3826834323650898,
+                                                      0.9238795325112867]}})
+    assert arm.nq == n and len(arm.joint_names) == n
+    fk = _urdf_fk(arm.urdf, arm.tool_link)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(np.maximum(arm.lower, -3), np.minimum(arm.upper, 3))
+        T = arm.fk(q)
+        ref = arm.base_pose @ fk(dict(zip(arm.joint_names, q, strict=True))) @ arm.tool_offset
+        assert np.abs(T - ref).max() < 1e-12
+        q_ik = arm.ik(T, np.clip(q + 0.05, arm.lower, arm.upper))
+        assert q_ik is not None and np.abs(arm.fk(q_ik) - T).max() < TOL_FK
+        assert np.all(q_ik >= arm.lower) and np.all(q_ik <= arm.upper)
