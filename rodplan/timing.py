@@ -25,9 +25,10 @@ u = sigma-double-dot and x = sigma-dot^2:
   radius max_acceleration (100 directions of a Fibonacci lattice, scaled so that every
   vertex lies inside the ball: at most 3.7 % of the limit is given away).
 
-TOPP-RA enforces these at the grid points, which are the output rows; the time of each row
-follows from sigma-dot: t_{i+1} = t_i + 2 (sigma_{i+1} - sigma_i) / (sigma-dot_i +
-sigma-dot_{i+1}) (constant sigma-double-dot between grid points).
+TOPP-RA enforces these at its grid points, the output rows and the midpoints between them;
+the time of each follows from sigma-dot: t_{i+1} = t_i + 2 (sigma_{i+1} - sigma_i) /
+(sigma-dot_i + sigma-dot_{i+1}) (constant sigma-double-dot between grid points). Rows where
+the gripper does not move share the previous row's time.
 
 Quasi-static check (:func:`lowest_frequency`, :func:`quasi_static_warning`). The paper's model
 neglects inertia. The wire's lowest natural frequency is estimated as the first bending mode
@@ -171,18 +172,29 @@ def time_path(poses: np.ndarray, limits: Execution) -> np.ndarray:
 
     dp, ang = pose_gaps(poses)
     dsig = np.hypot(dp / limits.max_speed, ang / limits.max_angular_speed)
-    dsig = np.maximum(dsig, 1e-9 * max(float(dsig.max()), 1e-9))  # strictly increasing
-    sig = np.concatenate([[0.0], np.cumsum(dsig)])
-    X = np.hstack([poses[:, :3, 3], continuous_quaternions(poses[:, :3, :3])])
+    # rows where the gripper does not move (to round-off) share the previous row's time
+    moves = np.concatenate([[True], dsig > 1e-12 * max(float(dsig.sum()), 1e-300)])
+    keep = np.flatnonzero(moves)
+    if len(keep) < 2:
+        return np.zeros(k)
+    poses_u = poses[keep]
+    dp, ang = pose_gaps(poses_u)
+    sig = np.concatenate([[0.0], np.cumsum(np.hypot(dp / limits.max_speed,
+                                                    ang / limits.max_angular_speed))])
+    X = np.hstack([poses_u[:, :3, 3], continuous_quaternions(poses_u[:, :3, :3])])
     path = toppra.SplineInterpolator(sig, X)
-    instance = toppra.algorithm.TOPPRA([_gripper_constraint(limits)], path, gridpoints=sig,
+    # the grid: the rows and the midpoints between them (a rest-to-rest step needs two
+    # intervals: accelerate, then brake)
+    grid = np.empty(2 * len(sig) - 1)
+    grid[0::2], grid[1::2] = sig, 0.5 * (sig[:-1] + sig[1:])
+    instance = toppra.algorithm.TOPPRA([_gripper_constraint(limits)], path, gridpoints=grid,
                                        parametrizer="ParametrizeConstAccel")
     sd = instance.compute_parameterization(0.0, 0.0)[1]
     if sd is None or not np.all(np.isfinite(sd)):
         raise RuntimeError("TOPP-RA found no parameterisation of the gripper's path")
-    sd = np.sqrt(np.maximum(np.asarray(sd, dtype=float) ** 2, 0.0))
-    dt = 2.0 * np.diff(sig) / (sd[:-1] + sd[1:])
-    return np.concatenate([[0.0], np.cumsum(dt)])
+    dt = 2.0 * np.diff(grid) / (sd[:-1] + sd[1:])
+    t_u = np.concatenate([[0.0], np.cumsum(dt)])[0::2]
+    return t_u[np.cumsum(moves) - 1]
 
 
 def mass_per_length(rod) -> tuple[float, str]:

@@ -369,20 +369,26 @@ def _line(D: float, angle: float, n: int = 301) -> np.ndarray:
     return T
 
 
-@pytest.mark.parametrize("D, angle, expect", [
-    (0.3, 0.0, 0.3 / 0.05 + 0.05 / 0.2),   # translation: cruise at v, ramps of v / a
-    (0.0, 1.0, 1.0 / 0.5 + 0.5 / 2.0),     # rotation about z: the same with omega, alpha
-    (0.004, 0.0, 2 * math.sqrt(0.004 / 0.2)),  # too short to reach v: bang-bang, 2 sqrt(D / a)
+@pytest.mark.parametrize("D, angle, n, expect", [
+    (0.3, 0.0, 301, 0.3 / 0.05 + 0.05 / 0.2),   # translation: cruise at v, ramps of v / a
+    (0.0, 1.0, 301, 1.0 / 0.5 + 0.5 / 2.0),     # rotation about z: the same with omega, alpha
+    (0.004, 0.0, 301, 2 * math.sqrt(0.004 / 0.2)),  # too short for v: bang-bang, 2 sqrt(D / a)
+    (0.004, 0.0, 2, 2 * math.sqrt(0.004 / 0.2)),    # the same in one row step
 ])
-def test_topp_ra_matches_the_analytic_time_optimal_profile(D, angle, expect):
+def test_topp_ra_matches_the_analytic_time_optimal_profile(D, angle, n, expect):
     """Rest to rest along a line: the minimum time of a trapezoidal (or triangular) profile.
     The polytope bound on the acceleration's norm gives away at most 3.7 %."""
     from rodplan.timing import Execution, time_path
 
     lim = Execution(0.05, 0.5, 0.2, 2.0)
-    t = time_path(_line(D, angle), lim)
+    t = time_path(_line(D, angle, n), lim)
     slack = 1 / math.sqrt(0.963)  # the ramps' time with 3.7 % less acceleration
     assert expect * 0.999 <= t[-1] <= expect * slack * 1.01
+    # rows that repeat a pose share its time; a gripper that never moves takes no time
+    T = _line(D, angle, n)
+    t2 = time_path(np.concatenate([T[:1], T]), lim)
+    assert t2[0] == t2[1] == 0.0 and t2[-1] == pytest.approx(t[-1], rel=1e-6)
+    assert np.array_equal(time_path(np.tile(np.eye(4), (3, 1, 1)), lim), np.zeros(3))
 
 
 def test_lowest_frequency_and_quasi_static_warning():

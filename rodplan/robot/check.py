@@ -34,6 +34,8 @@ whole; if that fails, the plan reports which row.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from ..gripper_refine import refine
@@ -77,6 +79,8 @@ class RobotCheck:
         self._known_p: list[np.ndarray] = []
         self._known_q: list[np.ndarray] = []
         self.reasons: dict[bytes, str] = {}
+        #: Pinocchio's Data is shared: one check at a time (OMPL may call from its threads)
+        self.lock = threading.RLock()
         self.motions = 0
 
     # ---- collisions ----
@@ -212,8 +216,9 @@ class RobotCheck:
         """Valid flags (k,) of chart points (valid for the rod) for the arm."""
         A = np.asarray(A, dtype=float)
         tips, pos = self._shape(A)
-        return np.array([self.canonical(a, t, p) is not None
-                         for a, t, p in zip(A, tips, pos, strict=True)], dtype=bool)
+        with self.lock:
+            return np.array([self.canonical(a, t, p) is not None
+                             for a, t, p in zip(A, tips, pos, strict=True)], dtype=bool)
 
     # ---- motions ----
     def track(self, poses: np.ndarray, positions: np.ndarray | None, q0: np.ndarray
@@ -244,18 +249,21 @@ class RobotCheck:
         """Is the motion from a0 through the tested points P (n, 6) (last = a1) valid for
         the arm?"""
         self.motions += 1
-        q0 = self.canonical(a0)
+        with self.lock:
+            q0 = self.canonical(a0)
         if q0 is None:
             return False
         A = np.vstack([a0[None, :], P])
         A, _, tips = refine(self.rod, A, np.zeros(len(A), bool))
         _, _, _, pos = self.rod.shapes(A, self.n_nodes(A))
         R, t = self.base_pose[:3, :3], self.base_pose[:3, 3]
-        Q, bad, _ = self.track(self._world(tips), pos @ R.T + t, q0)
+        with self.lock:
+            Q, bad, _ = self.track(self._world(tips), pos @ R.T + t, q0)
         if bad >= 0:
             return False
         if self.arm.nq <= 6:
-            q1 = self.canonical(P[-1])
+            with self.lock:
+                q1 = self.canonical(P[-1])
             if q1 is None or float(np.max(np.abs(Q[-1] - q1))) > SAME_SOLUTION:
                 return False
         return True
