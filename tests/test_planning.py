@@ -13,6 +13,7 @@ import pytest
 
 from rodplan import InvalidInputError, Rod
 from rodplan.freeconf import FreeConf
+from rodplan.gripper_refine import refine
 from rodplan.planning import plan, registry
 from rodplan.planning._ompl import ob
 from rodplan.planning.solve import densify
@@ -204,8 +205,10 @@ def test_simplification_keeps_straight_lines(far):
     raw = plan(far, planner="PRM", time_limit=5.0, seed=2, simplify=False)
     _assert_path(far, r)
     assert r.path_length_a <= raw.path_length_a * (1 + 1e-9)
-    # the dense path is the vertices joined by the motion checker's points
+    # the dense path is the vertices joined by the motion checker's points, refined until
+    # dense in the gripper's space too
     A, flags = densify(Checker(far.freeconf, r.resolution), r.waypoints)
+    A, flags, _ = refine(far.rod, A, flags)
     assert np.array_equal(A, r.path) and np.array_equal(flags, r.is_waypoint)
 
 
