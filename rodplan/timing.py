@@ -88,15 +88,13 @@ class Execution:
             if k not in EXECUTION_KEYS:
                 raise ProblemError(f"execution.{k}: unknown key {k!r}; valid keys of "
                                    f"execution: {', '.join(EXECUTION_KEYS)}")
+        from . import checks
+
         vals = []
         for k in EXECUTION_KEYS:
             if k not in spec:
                 raise ProblemError(f"execution.{k}: missing (required)")
-            v = spec[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                    math.isfinite(v) and v > 0):
-                raise ProblemError(f"execution.{k}: must be a finite number > 0, got {v!r}")
-            vals.append(float(v))
+            vals.append(checks.number(spec[k], f"execution.{k}", error=ProblemError))
         return cls(*vals)
 
 
