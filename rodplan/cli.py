@@ -218,9 +218,9 @@ def main(argv: list[str] | None = None) -> int:
     except RodplanError as e:
         _err(str(e))
         return EXIT_NOT_SOLVED
-    except KeyboardInterrupt:
-        _err("interrupted")
-        return 130
+    except KeyboardInterrupt as e:  # SIGINT; rodplan.jobs.Interrupted: also SIGTERM, and why
+        _err(f"interrupted: {e}" if str(e) else "interrupted")
+        return 128 + getattr(e, "signum", 2)
     except BrokenPipeError:  # stdout closed early (`rodplan planners | head`)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_NOT_SOLVED

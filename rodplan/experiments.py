@@ -16,17 +16,21 @@ in A, |a' - a|; in B, sqrt(theta^2 + v.v) of b^-1 b'; in U, 1/2 int_0^L |u' - u|
 
 Reproducibility: the pairs are drawn in chunks of ``CHUNK`` pairs, chunk k from its own random
 stream ``SeedSequence(seed, spawn_key=(k,))``, and each pair's outcome depends only on the pair,
-so a run is a function of (seed, pairs, rod, box, resolution), whatever the number of
-processes; a run of n pairs is the first n pairs of a longer run with the same seed. Work is
-spread over processes (the numba kernel holds the GIL), one chunk per task.
+so a run is a function of (seed, pairs, rod, box, resolution), whatever the number and kind of
+workers; a run of n pairs is the first n pairs of a longer run with the same seed. The chunks
+are a :class:`rodplan.jobs.Job` (:func:`connection_job`): they run on local processes (the numba
+kernel holds the GIL) or a Dask cluster, their results are written to the output directory as
+they arrive and a run can be resumed (:mod:`rodplan.jobs`).
+
+A sweep: several stiffness triples in one run, chunk k of every rod from the same stream k, so
+each rod's rows are those of a run of that rod alone; the rows gain the columns c1, c2, c3.
 """
 
 from __future__ import annotations
 
 import csv
-import multiprocessing as mp
 import os
-import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -35,6 +39,7 @@ import numpy as np
 from .connect import a_line, b_connect, default_resolution, distance_b
 from .errors import InvalidInputError
 from .freeconf import FreeConf
+from .jobs import Job, run_job
 from .mechanics import Rod
 from .mechanics.rod import VERDICT_RTOL
 
@@ -42,6 +47,8 @@ CSV_HEADER = [
     "a1", "a2", "a3", "a4", "a5", "a6", "b1", "b2", "b3", "b4", "b5", "b6",
     "distance_a", "distance_b", "distance_u", "a_connected", "b_connected",
 ]
+#: the columns a sweep over several rods adds to connection.csv: each row's stiffness
+SWEEP_COLUMNS = ["c1", "c2", "c3"]
 #: columns of ``ConnectionResult.times``: seconds per pair spent on each part
 TIME_PARTS = ("sample", "A", "B", "U")
 #: pairs per task (fixed: the random streams depend on it, see the module docstring)
@@ -92,6 +99,9 @@ class ConnectionResult:
     resolution: float
     processes: int
     box: Box = field(default_factory=Box)
+    #: where the chunks ran, and (chunks found from an earlier run, chunks computed now)
+    where: str = "this process"
+    chunks: tuple = (0, 0)
 
     @property
     def a_rate(self) -> float:
@@ -213,19 +223,28 @@ def chunk_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
 
 
-# ---- the work of one chunk (in a worker process, or in this one) ----
-_W: dict = {}
+# ---- the work of one chunk (in a worker process, a Dask worker, or this process) ----
+_W = threading.local()  # per thread: {setup: (rod, FreeConf)}
 
 
-def _init_worker(stiffness, radius, length, resolution, box):
-    rod = Rod(stiffness, radius, length)
-    _W.update(rod=rod, fc=make_freeconf(rod), res=resolution, box=box)
+def _setup(setup):
+    """(rod, FreeConf, resolution, box) of setup = (stiffness, radius, length, resolution,
+    box), made once per worker thread."""
+    cache = getattr(_W, "cache", None)
+    if cache is None:
+        cache = _W.cache = {}
+    if setup not in cache:
+        stiffness, radius, length, resolution, box = setup
+        rod = Rod(stiffness, radius, length)
+        cache[setup] = (rod, make_freeconf(rod), resolution, box)
+    return cache[setup]
 
 
-def _run_chunk(task) -> tuple[np.ndarray, np.ndarray]:
-    """task = (seed, chunk index, pairs): the chunk's rows (pairs, 17) and times (pairs, 4)."""
-    seed, index, n = task
-    rod, fc, res, box = _W["rod"], _W["fc"], _W["res"], _W["box"]
+def connection_chunk(shared, task) -> dict:
+    """One chunk: shared = the rods' setups, task = (rod index, seed, chunk index, pairs) ->
+    {"rows": (pairs, 17), "times": (pairs, 4)} as lists (the chunk file's content)."""
+    j, seed, index, n = task
+    rod, fc, res, box = _setup(shared[j])
     t0 = time.perf_counter()
     P = sample_valid(fc, box, 2 * n, chunk_rng(seed, index)).reshape(n, 2, 6)
     t_sample = (time.perf_counter() - t0) / n
@@ -251,7 +270,7 @@ def _run_chunk(task) -> tuple[np.ndarray, np.ndarray]:
         rows[k, 15] = float(a_ok)
         rows[k, 16] = float(b_ok)
         times[k] = (t_sample, t1 - t0, t2 - t1, t3 - t2)
-    return rows, times
+    return {"rows": rows.tolist(), "times": times.tolist()}
 
 
 def check_settings(pairs, stiffness, radius) -> tuple[int, tuple, float]:
@@ -271,85 +290,73 @@ def check_settings(pairs, stiffness, radius) -> tuple[int, tuple, float]:
     return n, tuple(float(x) for x in c), r
 
 
+def connection_job(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: float = 0.0,
+                   length: float = 1.0, box: Box | None = None,
+                   resolution: float | None = None) -> Job:
+    """The experiment as a :class:`rodplan.jobs.Job`: ``pairs`` pairs per rod, chunks of
+    ``CHUNK`` pairs, chunk k of every rod from ``chunk_rng(seed, k)`` (so each rod's rows are
+    those of a run of that rod alone). ``stiffness``: one triple, or a list of triples (a
+    sweep)."""
+    several = np.ndim(stiffness) == 2
+    triples = list(stiffness) if several else [stiffness]
+    if several and not triples:
+        raise InvalidInputError("`stiffness` must hold at least one triple, got []")
+    setups, checked = [], []
+    for c in triples:
+        pairs, c, radius = check_settings(pairs, c, radius)
+        rod = Rod(c, radius, length)
+        res = default_resolution(rod) if resolution is None else float(resolution)
+        if not res > 0:
+            raise InvalidInputError(f"`resolution` must be a number > 0, got {resolution!r}")
+        box = box or Box()
+        setups.append((c, radius, float(length), res, box))
+        checked.append(c)
+    if len(set(checked)) < len(checked):
+        raise InvalidInputError(f"`stiffness`: a triple is given twice in {checked}")
+    seed = int(seed)
+    chunks = [(j, seed, k, min(CHUNK, pairs - k * CHUNK))
+              for j in range(len(setups)) for k in range((pairs + CHUNK - 1) // CHUNK)]
+    params = {"experiment": "connection", "pairs": pairs, "seed": seed,
+              "stiffness": [list(c) for c in checked], "radius": radius,
+              "length": float(length), "box": [box.moment_max, box.force_max],
+              "resolution": [s[3] for s in setups], "chunk": CHUNK}
+    return Job("connection", connection_chunk, tuple(setups), chunks, params,
+               sizes=[t[3] for t in chunks], unit="pair", decode=_decode_chunk)
+
+
+def _decode_chunk(result: dict) -> tuple[np.ndarray, np.ndarray]:
+    return (np.array(result["rows"], dtype=float).reshape(-1, 17),
+            np.array(result["times"], dtype=float).reshape(-1, 4))
+
+
 def run_connection(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: float = 0.0,
                    length: float = 1.0, box: Box | None = None,
                    resolution: float | None = None, processes: int | None = None,
-                   progress: bool = True) -> ConnectionResult:
-    """Run the experiment (module docstring) on ``processes`` processes (default: the
-    machine's cores, at most 2; 1 runs in this process). Progress goes to stderr."""
-    pairs, stiffness, radius = check_settings(pairs, stiffness, radius)
-    box = box or Box()
-    rod = Rod(stiffness, radius, length)
-    resolution = default_resolution(rod) if resolution is None else float(resolution)
-    if not resolution > 0:
-        raise InvalidInputError(f"`resolution` must be a number > 0, got {resolution!r}")
-    processes = int(processes or min(2, os.cpu_count() or 1))
-    if processes < 1:
-        raise InvalidInputError(f"`processes` must be >= 1, got {processes}")
-    tasks = [(int(seed), k, min(CHUNK, pairs - k * CHUNK))
-             for k in range((pairs + CHUNK - 1) // CHUNK)]
-    processes = min(processes, len(tasks))
-    init = (stiffness, radius, length, resolution, box)
+                   progress: bool = True, out_dir: str | None = None,
+                   cluster: str | None = None, resume: bool = False) -> ConnectionResult:
+    """Run the experiment (module docstring) with :func:`rodplan.jobs.run_job`: on
+    ``processes`` processes (default: the machine's cores, at most 2; 1 runs in this process)
+    or on the Dask cluster at ``cluster``; chunk files in ``out_dir`` (``resume``: keep those
+    of an interrupted run). Progress bar on stderr. With several stiffness triples the rows
+    gain the columns c1, c2, c3 (rod after rod) and ``stiffness`` is the tuple of triples."""
+    job = connection_job(pairs, seed, stiffness, radius, length, box, resolution)
+    run = run_job(job, out_dir, processes=processes, cluster=cluster, resume=resume,
+                  progress=progress)
+    setups = job.shared
     rows, times = [], []
-    t0 = time.perf_counter()
-    done = 0
-
-    def collect(results) -> None:
-        nonlocal done
-        for r, t in results:
-            rows.append(r)
-            times.append(t)
-            done += len(r)
-            if progress:
-                _progress(done, pairs, time.perf_counter() - t0)
-
-    if processes == 1:
-        saved = dict(_W)
-        _init_worker(*init)
-        try:
-            collect(map(_run_chunk, tasks))
-        finally:
-            _W.clear()
-            _W.update(saved)
-    else:
-        with _one_blas_thread():
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(processes, initializer=_init_worker, initargs=init) as pool:
-                collect(pool.imap(_run_chunk, tasks))
-    if progress:
-        sys.stderr.write("\n")
-        sys.stderr.flush()
+    for (j, *_), (block, t) in zip(job.chunks, run.results, strict=True):
+        if len(setups) > 1:
+            block = np.hstack([block, np.tile(setups[j][0], (len(block), 1))])
+        rows.append(block)
+        times.append(t)
+    one = len(setups) == 1
     return ConnectionResult(
-        rows=np.concatenate(rows), times=np.concatenate(times),
-        wall_s=time.perf_counter() - t0, seed=int(seed), stiffness=stiffness, radius=radius,
-        length=float(length), resolution=resolution, processes=processes, box=box)
-
-
-class _one_blas_thread:
-    """Worker processes start with one BLAS thread (the work is many tiny 6x6 solves)."""
-
-    VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-    def __enter__(self):
-        self.saved = {v: os.environ.get(v) for v in self.VARS}
-        for v in self.VARS:
-            os.environ.setdefault(v, "1")
-
-    def __exit__(self, *exc):
-        for v, x in self.saved.items():
-            if x is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = x
-
-
-def _progress(done: int, total: int, elapsed: float) -> None:
-    width = 30
-    filled = int(width * done / total)
-    eta = elapsed / done * (total - done) if done else 0.0
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} pairs "
-                     f"{elapsed:6.1f} s elapsed, {eta:6.1f} s left")
-    sys.stderr.flush()
+        rows=np.concatenate(rows), times=np.concatenate(times), wall_s=run.wall_s,
+        seed=int(seed), stiffness=setups[0][0] if one else tuple(s[0] for s in setups),
+        radius=setups[0][1], length=float(length),
+        resolution=setups[0][3] if one else tuple(s[3] for s in setups),
+        processes=run.workers, box=setups[0][4], where=run.where,
+        chunks=(len(run.reused), len(run.computed)))
 
 
 def success_by_distance(dist: np.ndarray, ok: np.ndarray, bins: np.ndarray):
@@ -399,14 +406,17 @@ def claim_check(rows: np.ndarray, nbins: int = 12, min_count: int = 20) -> list[
 
 
 def write_csv(path: str, rows: np.ndarray) -> None:
-    """connection.csv (CONTRACT section 6), written to a temporary file and renamed."""
+    """connection.csv (CONTRACT section 6), written to a temporary file and renamed; rows of a
+    sweep (20 columns) add the columns of SWEEP_COLUMNS."""
+    header = CSV_HEADER + (SWEEP_COLUMNS if rows.shape[1] == 20 else [])
     tmp = path + ".tmp"
     try:
         with open(tmp, "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(CSV_HEADER)
+            w.writerow(header)
             for r in rows:
-                w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])])
+                w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])]
+                           + [repr(float(x)) for x in r[17:]])
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -414,13 +424,26 @@ def write_csv(path: str, rows: np.ndarray) -> None:
 
 
 def read_csv(path: str) -> np.ndarray:
-    """connection.csv -> (pairs, 17) in the columns of CSV_HEADER."""
+    """connection.csv -> (pairs, 17) in the columns of CSV_HEADER, or (pairs, 20) for a sweep
+    (the rod's stiffness in the last three columns)."""
     with open(path, newline="") as f:
         r = csv.reader(f)
         header = next(r)
-        if header != CSV_HEADER:
+        if header not in (CSV_HEADER, CSV_HEADER + SWEEP_COLUMNS):
             raise InvalidInputError(f"{path}: not a connection.csv (header {header})")
-        return np.array([[float(x) for x in row] for row in r]).reshape(-1, 17)
+        return np.array([[float(x) for x in row] for row in r]).reshape(-1, len(header))
+
+
+def rods_of(rows: np.ndarray) -> list[tuple[tuple, np.ndarray]]:
+    """[(stiffness, that rod's rows (k, 17))] of a sweep's rows (20 columns), in the order the
+    rods first appear; [((), rows)] for the rows of one rod."""
+    if rows.shape[1] == 17:
+        return [((), rows)]
+    out = []
+    for c in dict.fromkeys(map(tuple, rows[:, 17:20])):
+        keep = np.all(rows[:, 17:20] == c, axis=1)
+        out.append((tuple(float(x) for x in c), rows[keep, :17]))
+    return out
 
 
 def wilson_interval(k: np.ndarray, n: np.ndarray, z: float = 1.96):
@@ -434,29 +457,22 @@ def wilson_interval(k: np.ndarray, n: np.ndarray, z: float = 1.96):
     return mid - half, mid + half
 
 
-def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:
-    """Three panels like the paper's Fig. 7: the success probability of A- and B-connection
-    against the distance in A, B and U (bins of equal width up to the 99.5th percentile; each
-    point is the fraction of its bin's pairs, with a 95 % Wilson interval), over the histogram
-    of the distance."""
-    import matplotlib
+_LABELS = {"A": r"distance in $\mathcal{A}$:  $|a' - a|$",
+           "B": r"distance in $\mathcal{B}$:  $\sqrt{\theta^2 + v^T v}$",
+           "U": r"distance in $\mathcal{U}$:  $\frac{1}{2}\int_0^1 |u' - u|^2\,dt$"}
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Patch
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.8), constrained_layout=True)
-    labels = {"A": r"distance in $\mathcal{A}$:  $|a' - a|$",
-              "B": r"distance in $\mathcal{B}$:  $\sqrt{\theta^2 + v^T v}$",
-              "U": r"distance in $\mathcal{U}$:  $\frac{1}{2}\int_0^1 |u' - u|^2\,dt$"}
-    handles = []
-    for ax, (col, name) in zip(axes, DISTANCES, strict=True):
-        d = rows[:, col]
-        hi = float(np.quantile(d, 0.995)) if len(d) > 20 else float(d.max())
-        bins = np.linspace(0.0, hi if hi > 0 else 1.0, nbins + 1)
-        keep = d <= bins[-1]
-        c, fa, n = success_by_distance(d[keep], rows[keep, 15] > 0.5, bins)
-        _, fb, _ = success_by_distance(d[keep], rows[keep, 16] > 0.5, bins)
+def _panel(ax, rows: np.ndarray, col: int, nbins: int, hist: bool = True) -> list:
+    """P(A) and P(B) against the distance in column ``col`` of ``rows`` (bins of equal width
+    up to the 99.5th percentile, 95 % Wilson intervals), over the distance's histogram;
+    returns the legend handles."""
+    d = rows[:, col]
+    hi = float(np.quantile(d, 0.995)) if len(d) > 20 else float(d.max())
+    bins = np.linspace(0.0, hi if hi > 0 else 1.0, nbins + 1)
+    keep = d <= bins[-1]
+    c, fa, n = success_by_distance(d[keep], rows[keep, 15] > 0.5, bins)
+    _, fb, _ = success_by_distance(d[keep], rows[keep, 16] > 0.5, bins)
+    if hist:
         ax2 = ax.twinx()
         ax2.bar(c, n, width=0.92 * (bins[1] - bins[0]), color="0.86", zorder=0)
         ax2.set_ylabel("pairs per bin", color="0.4")
@@ -464,27 +480,25 @@ def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:
         ax2.set_ylim(0, 1.1 * max(1, n.max()))
         ax.set_zorder(ax2.get_zorder() + 1)
         ax.patch.set_visible(False)
-        show = n >= 5  # too few pairs for a fraction to mean anything
-        handles = []
-        for f, style, color, lab in (
-                (fa, "o-", "tab:blue", r"A-connection (straight line in $\mathcal{A}$)"),
-                (fb, "^-", "tab:orange", r"B-connection (straight line in $\mathcal{B}$)")):
-            lo, up = wilson_interval(f * n, n)
-            err = np.clip([(f - lo)[show], (up - f)[show]], 0.0, None)
-            h = ax.errorbar(c[show], f[show], yerr=err, fmt=style,
-                            color=color, ms=5, capsize=2, lw=1.4, elinewidth=0.9, label=lab)
-            handles.append(h)
-        ax.set_ylim(-0.02, 1.02)
-        ax.set_xlim(bins[0], bins[-1])
-        ax.set_xlabel(labels[name])
-        ax.set_ylabel("probability of connection")
-        ax.grid(alpha=0.3)
-    handles.append(Patch(color="0.86", label="histogram of the distance (right axis)"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
-    a_rate, b_rate = rows[:, 15].mean(), rows[:, 16].mean()
-    fig.suptitle(f"Local connection between random valid pairs: {len(rows)} pairs, "
-                 f"A-connected {100 * a_rate:.1f} %, B-connected {100 * b_rate:.1f} % "
-                 "(bars: 95 % intervals)")
+    show = n >= 5  # too few pairs for a fraction to mean anything
+    handles = []
+    for f, style, color, lab in (
+            (fa, "o-", "tab:blue", r"A-connection (straight line in $\mathcal{A}$)"),
+            (fb, "^-", "tab:orange", r"B-connection (straight line in $\mathcal{B}$)")):
+        lo, up = wilson_interval(f * n, n)
+        err = np.clip([(f - lo)[show], (up - f)[show]], 0.0, None)
+        h = ax.errorbar(c[show], f[show], yerr=err, fmt=style,
+                        color=color, ms=5, capsize=2, lw=1.4, elinewidth=0.9, label=lab)
+        handles.append(h)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlim(bins[0], bins[-1])
+    ax.grid(alpha=0.3)
+    return handles
+
+
+def _save(fig, path: str) -> None:
+    import matplotlib.pyplot as plt
+
     tmp = path + ".tmp.png"
     try:
         fig.savefig(tmp, dpi=110)
@@ -493,6 +507,68 @@ def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:
         plt.close(fig)
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:
+    """Three panels like the paper's Fig. 7: the success probability of A- and B-connection
+    against the distance in A, B and U (bins of equal width up to the 99.5th percentile; each
+    point is the fraction of its bin's pairs, with a 95 % Wilson interval), over the histogram
+    of the distance. The rows of a sweep (20 columns): :func:`plot_sweep`."""
+    if rows.shape[1] == 20:
+        return plot_sweep(path, rows)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.8), constrained_layout=True)
+    handles = []
+    for ax, (col, name) in zip(axes, DISTANCES, strict=True):
+        handles = _panel(ax, rows, col, nbins)
+        ax.set_xlabel(_LABELS[name])
+        ax.set_ylabel("probability of connection")
+    handles.append(Patch(color="0.86", label="histogram of the distance (right axis)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+    a_rate, b_rate = rows[:, 15].mean(), rows[:, 16].mean()
+    fig.suptitle(f"Local connection between random valid pairs: {len(rows)} pairs, "
+                 f"A-connected {100 * a_rate:.1f} %, B-connected {100 * b_rate:.1f} % "
+                 "(bars: 95 % intervals)")
+    _save(fig, path)
+
+
+def plot_sweep(path: str, rows: np.ndarray, nbins: int = 12) -> None:
+    """A sweep over rods (rows with the stiffness columns): one row of panels per rod, P(A)
+    and P(B) against the distance in A, B and U, as in :func:`plot_connection`; each rod's
+    overall rates and the claim's verdict in its row's title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    rods = rods_of(rows)
+    fig, axes = plt.subplots(len(rods), 3, figsize=(13, 0.6 + 2.9 * len(rods)),
+                             constrained_layout=True, squeeze=False)
+    handles = []
+    for i, (c, r) in enumerate(rods):
+        fails, bins = claim_check(r), claim_bins(r)
+        verdict = ("too few pairs" if not bins else "claim holds in all "
+                   f"{len(bins)} bins" if not fails else f"claim fails in {len(fails)} of "
+                   f"{len(bins)} bins")
+        for ax, (col, name) in zip(axes[i], DISTANCES, strict=True):
+            handles = _panel(ax, r, col, nbins)
+            if i == len(rods) - 1:
+                ax.set_xlabel(_LABELS[name])
+        axes[i, 0].set_ylabel("P(connection)")
+        axes[i, 1].set_title(
+            f"stiffness {','.join(f'{x:g}' for x in c)}: {len(r)} pairs, "
+            f"A {100 * r[:, 15].mean():.1f} %, B {100 * r[:, 16].mean():.1f} %; {verdict}",
+            fontsize=10)
+    handles.append(Patch(color="0.86", label="histogram of the distance (right axis)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+    fig.suptitle(f"Local connection per rod (c1, c2, c3): {len(rods)} rods, bars 95 % intervals")
+    _save(fig, path)
 
 
 def write_outputs(out_dir: str, result: ConnectionResult) -> list[str]:

@@ -40,6 +40,15 @@ def _args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resolution", metavar="DA", type=_positive_float,
                    help="motion-check resolution in chart units (default: "
                         "rodplan.planning.validity.default_resolution)")
+    p.add_argument("--processes", metavar="P", default="1",
+                   help="run the planners on P local processes, one planner each (default 1: "
+                        "one after another in this process, the timing undisturbed)")
+    p.add_argument("--cluster", metavar="ADDRESS", default=None,
+                   help="run the planners on this Dask scheduler, one planner per task (e.g. "
+                        "tcp://127.0.0.1:8786)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted benchmark in DIR (its finished planners are "
+                        "kept)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
@@ -66,8 +75,18 @@ def parse_runs(text: str) -> int:
     return n
 
 
+def parse_processes(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = None
+    if n is None or n < 1:
+        raise InvalidInputError(f"--processes: must be an integer >= 1, got {text!r}")
+    return n
+
+
 def _run(args: argparse.Namespace) -> int:
-    from .. import benchmarks
+    from .. import benchmarks, jobs
     from ..export import _write_text, write_atomically
     from ..planning.benchmark import benchmark
     from ..problem import load_problem
@@ -80,21 +99,30 @@ def _run(args: argparse.Namespace) -> int:
                                 "are not supported")
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
+    processes = parse_processes(args.processes)
+    if processes != 1 and args.cluster is not None:
+        raise InvalidInputError(f"--processes: not used with --cluster {args.cluster} (the "
+                                "cluster's workers run the planners)")
     progress = _Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=args.time, seed=args.seed,
                        simplify=not args.no_simplify, resolution=args.resolution,
-                       progress=progress)
+                       progress=progress, out_dir=out, processes=processes,
+                       cluster=args.cluster, resume=args.resume, progress_bar=not args.quiet)
     rows = benchmarks.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
-    written = write_atomically(out, {
-        "benchmark.log": _write_text(result.log),
-        "summary.csv": _write_text(benchmarks.summary_csv(rows)),
-        "benchmark.png": lambda path: benchmarks.plot(result, rows, path, title),
-    })
+    with jobs.deferred_interrupts():
+        written = write_atomically(out, {
+            "benchmark.log": _write_text(result.log),
+            "summary.csv": _write_text(benchmarks.summary_csv(rows)),
+            "benchmark.png": lambda path: benchmarks.plot(result, rows, path, title),
+        })
+        jobs.clear(out, "benchmark")
     print(benchmarks.summary_table(rows))
-    print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
-          f"{result.seed}); wrote {', '.join(written)}")
+    found, computed = result.chunks
+    again = f", {found} planners kept from the interrupted run" if found else ""
+    print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s on {result.where} "
+          f"(seed {result.seed}{again}); wrote {', '.join(written)}")
     return EXIT_OK
 
 

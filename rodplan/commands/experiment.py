@@ -1,9 +1,11 @@
 """``rodplan experiment NAME``: the paper's experiments (CONTRACT section 6).
 
-``rodplan experiment connection [--pairs N] [--seed S] [--stiffness C1,C2,C3] [--radius R]
-[--out DIR] [--processes P] [--quiet]``: the paper's Figure 7 (:mod:`rodplan.experiments`).
-Writes DIR/connection.csv and DIR/connection.png (both or neither) and prints a summary.
-Options are checked here, so a bad one is one line naming it, exit status 2.
+``rodplan experiment connection [--pairs N] [--seed S] [--stiffness C1,C2,C3 ...] [--radius R]
+[--out DIR] [--processes P | --cluster ADDRESS] [--resume] [--quiet]``: the paper's Figure 7
+(:mod:`rodplan.experiments`), for one rod or a sweep over several (``--stiffness`` given
+several triples, or a grid: ``1,0.5:1:2,1:2`` is every combination of c2 in {0.5, 1, 2} and
+c3 in {1, 2}). Writes DIR/connection.csv and DIR/connection.png (both or neither) and prints a
+summary. Options are checked here, so a bad one is one line naming it, exit status 2.
 """
 
 from __future__ import annotations
@@ -56,6 +58,27 @@ def _stiffness(text: str) -> tuple[float, float, float]:
     return c
 
 
+def stiffness_list(texts) -> list[tuple[float, float, float]]:
+    """--stiffness's values -> triples: each value is C1,C2,C3, or several separated by ';',
+    and any of C1, C2, C3 may be values joined by ':' (a grid: every combination, c3 fastest).
+    A triple given twice is an error."""
+    import itertools
+
+    out = []
+    for text in texts:
+        for item in str(text).split(";"):
+            parts = item.strip().split(",")
+            if len(parts) != 3:
+                _stiffness(item)  # the one-line error
+            for combo in itertools.product(*(p.split(":") for p in parts)):
+                c = _stiffness(",".join(combo))
+                if c in out:
+                    raise InvalidInputError(f"--stiffness: {','.join(f'{x:g}' for x in c)} "
+                                            "is given twice")
+                out.append(c)
+    return out
+
+
 def _radius(text: str) -> float:
     try:
         r = float(text)
@@ -81,8 +104,10 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
                    help=f"pairs of valid samples (default {DEFAULT_PAIRS}, about a minute on "
                         "two cores; the paper used 30000)")
     p.add_argument("--seed", metavar="S", default="0", help="random seed (default 0)")
-    p.add_argument("--stiffness", metavar="C1,C2,C3", default="1,1,1",
-                   help="the rod's stiffness (default 1,1,1)")
+    p.add_argument("--stiffness", metavar="C1,C2,C3", nargs="+", default=["1,1,1"],
+                   help="the rod's stiffness (default 1,1,1); several triples (space- or "
+                        "';'-separated) run a sweep over rods, and C2 or C3 may list values "
+                        "joined by ':' for a grid (1,0.5:2,1:2 is four rods)")
     p.add_argument("--radius", metavar="R", default=str(DEFAULT_RADIUS),
                    help=f"the rod's radius for self-collision (default {DEFAULT_RADIUS}, as in "
                         "configs/; 0 turns self-collision off)")
@@ -91,6 +116,11 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", metavar="P", default=None,
                    help="worker processes (default: the cores, at most 2; results do not "
                         "depend on it)")
+    p.add_argument("--cluster", metavar="ADDRESS", default=None,
+                   help="run the chunks on this Dask scheduler (e.g. tcp://127.0.0.1:8786; "
+                        "the same results as local processes)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run in DIR (its finished chunks are kept)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
@@ -98,55 +128,80 @@ def _ms(x: np.ndarray) -> str:
     return f"median {1e3 * np.median(x):.2f}, mean {1e3 * np.mean(x):.2f}"
 
 
+def _claim_lines(rows) -> list[str]:
+    from ..experiments import claim_bins, claim_check
+
+    bins = claim_bins(rows)
+    fails = claim_check(rows)
+    claim = "A-connection at least as likely as B-connection at every distance"
+    if not bins:
+        return [f"claim \"{claim}\": too few pairs to test (no bin of >= 20 pairs)"]
+    if not fails:
+        return [f"claim \"{claim}\": holds in all {len(bins)} bins of >= 20 pairs "
+                "(distance in A, B and U; B above A by more than 2 standard errors nowhere)"]
+    return ([f"claim \"{claim}\": does NOT hold in {len(fails)} of {len(bins)} bins:"]
+            + [f"  {x}" for x in fails])
+
+
 def summary(result, written: list[str]) -> list[str]:
-    """The lines printed after a connection experiment."""
-    from ..experiments import TIME_PARTS, claim_bins, claim_check
+    """The lines printed after a connection experiment (one rod, or a sweep over rods)."""
+    from ..experiments import TIME_PARTS, rods_of
 
     r = result
     n = len(r.rows)
-    c = ",".join(f"{x:g}" for x in r.stiffness)
-    lines = [
-        f"connection experiment: {n} pairs of valid samples (seed {r.seed}, stiffness {c}, "
-        f"radius {r.radius:g}, A resolution {r.resolution:g}), {r.processes} process"
-        f"{'es' if r.processes > 1 else ''}, {r.wall_s:.1f} s wall "
-        f"({1e3 * r.wall_s / n:.2f} ms per pair)",
-        f"A-connected: {int(r.rows[:, 15].sum())} of {n} ({100 * r.a_rate:.1f} %); "
-        f"B-connected: {int(r.rows[:, 16].sum())} of {n} ({100 * r.b_rate:.1f} %)",
-        "time per pair [ms]: " + "; ".join(
-            f"{name} {_ms(r.times[:, i])}" for i, name in enumerate(TIME_PARTS)),
-    ]
-    bins = claim_bins(r.rows)
-    fails = claim_check(r.rows)
-    claim = "A-connection at least as likely as B-connection at every distance"
-    if not bins:
-        lines.append(f"claim \"{claim}\": too few pairs to test (no bin of >= 20 pairs)")
-    elif not fails:
-        lines.append(f"claim \"{claim}\": holds in all {len(bins)} bins of >= 20 pairs "
-                     "(distance in A, B and U; B above A by more than 2 standard errors "
-                     "nowhere)")
+    sweep = r.rows.shape[1] == 20
+    if sweep:
+        what = f"{len(r.stiffness)} rods"
+        res = ", ".join(f"{x:g}" for x in r.resolution)
     else:
-        lines.append(f"claim \"{claim}\": does NOT hold in {len(fails)} of {len(bins)} bins:")
-        lines.extend(f"  {x}" for x in fails)
+        what = "stiffness " + ",".join(f"{x:g}" for x in r.stiffness)
+        res = f"{r.resolution:g}"
+    found, computed = r.chunks
+    lines = [
+        f"connection experiment: {n} pairs of valid samples (seed {r.seed}, {what}, "
+        f"radius {r.radius:g}, A resolution {res}) on {r.where}, {r.wall_s:.1f} s wall "
+        f"({1e3 * r.wall_s / n:.2f} ms per pair)",
+    ]
+    if found:
+        lines.append(f"resumed: {found} chunks from the interrupted run, {computed} computed "
+                     "now")
+    for c, rows in rods_of(r.rows):
+        k = len(rows)
+        head = f"rod {','.join(f'{x:g}' for x in c)}: " if sweep else ""
+        lines.append(f"{head}A-connected: {int(rows[:, 15].sum())} of {k} "
+                     f"({100 * rows[:, 15].mean():.1f} %); B-connected: "
+                     f"{int(rows[:, 16].sum())} of {k} ({100 * rows[:, 16].mean():.1f} %)")
+        lines.extend(f"{head}{x}" if i == 0 else x for i, x in enumerate(_claim_lines(rows)))
+    lines.append("time per pair [ms]: " + "; ".join(
+        f"{name} {_ms(r.times[:, i])}" for i, name in enumerate(TIME_PARTS)))
     lines.append(f"wrote {', '.join(written)}")
     return lines
 
 
 def _connection_run(args: argparse.Namespace) -> int:
+    from .. import jobs
     from ..experiments import run_connection, write_outputs
 
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise InvalidInputError(f"--out: {args.out!r} exists and is not a directory")
     pairs = _pairs(args.pairs)
     seed = _seed(args.seed)
-    stiffness = _stiffness(args.stiffness)
+    triples = stiffness_list(args.stiffness)
     radius = _radius(args.radius)
     processes = None if args.processes is None else _processes(args.processes)
-    result = run_connection(pairs, seed, stiffness=stiffness, radius=radius,
-                            processes=processes, progress=not args.quiet)
-    try:
-        written = write_outputs(args.out, result)
-    except OSError as e:
-        raise InvalidInputError(f"--out: cannot write to {args.out!r} ({e.strerror})") from None
+    if processes is not None and args.cluster is not None:
+        raise InvalidInputError(f"--processes: not used with --cluster {args.cluster} (the "
+                                "cluster's workers run the chunks)")
+    result = run_connection(pairs, seed, stiffness=triples[0] if len(triples) == 1 else triples,
+                            radius=radius, processes=processes, progress=not args.quiet,
+                            out_dir=args.out, cluster=args.cluster, resume=args.resume)
+    with jobs.deferred_interrupts():
+        try:
+            written = write_outputs(args.out, result)
+        except OSError as e:
+            raise InvalidInputError(f"--out: cannot write to {args.out!r} ({e.strerror})") \
+                from None
+        jobs.clear(args.out, "connection")
     print("\n".join(summary(result, written)))
     return EXIT_OK
 

@@ -29,8 +29,10 @@ vertices (``PathGeometric::subdivide``, shortcuts), which is not a B-edge's path
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..jobs import Job, run_job
 from ..problem import Problem
 from ._ompl import og, ot
 from .bconnection import densify_b
@@ -90,6 +93,8 @@ class BenchmarkResult:
     local_connection: str = "A"
     resolution: float = 0.0
     wall_s: float = 0.0
+    where: str = "this process"
+    chunks: tuple = (0, 0)
 
 
 class _Books:
@@ -176,7 +181,9 @@ def check_planners(names: list[str]) -> list[str]:
 
 def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: float | None = None,
               seed: int | None = None, simplify: bool = True, resolution: float | None = None,
-              progress: Callable[[str], None] | None = None) -> BenchmarkResult:
+              progress: Callable[[str], None] | None = None, out_dir: str | None = None,
+              processes: int = 1, cluster: str | None = None, resume: bool = False,
+              progress_bar: bool = False) -> BenchmarkResult:
     """Benchmark ``planners`` on ``problem`` with OMPL's Benchmark (module docstring).
 
     Args:
@@ -189,7 +196,12 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
         simplify: let OMPL simplify each solution (never with B-connection).
         resolution: motion-check resolution in chart units (default
             ``validity.default_resolution``).
-        progress: called with a one-line message after every run.
+        progress: called with a one-line message after every run (of planners run in this
+            process).
+        out_dir, processes, cluster, resume: where the planners run, one chunk each
+            (:func:`rodplan.jobs.run_job`: in this process by default, else on local processes
+            or a Dask cluster, chunk files in ``out_dir``, ``resume`` keeping those of an
+            interrupted run); progress_bar: tqdm's bar on stderr (a terminal's).
 
     Returns:
         BenchmarkResult. Raises InvalidInputError for bad arguments, and re-raises an exception
@@ -214,16 +226,42 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
     out = BenchmarkResult(log="", planners=planners, runs_per_planner=int(runs),
                           time_limit=limit, seed=int(seed), simplify=simplify,
                           local_connection=problem.local_connection, resolution=res)
-    t_start = time.perf_counter()
-    logs = []
-    for i, name in enumerate(planners):
-        params = problem.planner_params if name == problem.planner else {}
-        logs.append(_benchmark_one(problem, name, params, int(runs), limit, int(seed), simplify,
-                                   res, out, progress, f"planner {i + 1} of {len(planners)}",
-                                   t_start))
-    out.log = _with_seed(merge_logs(logs), int(seed) + 1)
-    out.wall_s = time.perf_counter() - t_start
+    # one chunk per planner (rodplan.jobs): its runs, seeded from ``seed`` alone
+    shared = (dataclasses.replace(problem), tuple(planners), int(runs), limit, int(seed),
+              simplify, res)
+    params = {"benchmark": problem.source or "", "planners": planners, "runs": int(runs),
+              "time_limit": limit, "seed": int(seed), "simplify": simplify, "resolution": res}
+    job = Job("benchmark", benchmark_chunk, shared, list(range(len(planners))), params,
+              sizes=[int(runs)] * len(planners), unit="run")
+    _HOOK.progress = progress
+    try:
+        done = run_job(job, out_dir, processes=processes, cluster=cluster, resume=resume,
+                       progress=progress_bar)
+    finally:
+        _HOOK.progress = None
+    for r in done.results:
+        out.runs.extend(r["runs"])
+    out.log = _with_seed(merge_logs([r["log"] for r in done.results]), int(seed) + 1)
+    out.wall_s = done.wall_s
+    out.where, out.chunks = done.where, (len(done.reused), len(done.computed))
     return out
+
+
+_HOOK = threading.local()  # the progress callback of a benchmark run in this process
+
+
+def benchmark_chunk(shared, index: int) -> dict:
+    """Chunk ``index`` of a benchmark (rodplan.jobs): planner ``index``'s runs ->
+    {"log": its OMPL log, "runs": its runs' properties}. Progress messages only when it runs
+    in the process that called :func:`benchmark`."""
+    problem, planners, runs, limit, seed, simplify, res = shared
+    name = planners[index]
+    params = problem.planner_params if name == problem.planner else {}
+    out = BenchmarkResult(log="")
+    log = _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
+                         getattr(_HOOK, "progress", None),
+                         f"planner {index + 1} of {len(planners)}", time.perf_counter())
+    return {"log": log, "runs": out.runs}
 
 
 def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out, progress,
