@@ -327,7 +327,7 @@ class _Dask:
             f = self.client.submit(func, shared, chunk, key=f"{self.prefix}-{k}", pure=False)
             keys[f.key] = k
             self.futures.append(f)
-        for f in as_completed(self.futures):
+        for f in as_completed(self.futures, loop=self.client.loop):
             k = keys[f.key]
             try:
                 result = f.result()
@@ -401,6 +401,9 @@ def run_job(job: Job, out_dir: str | None, processes: int | None = None, cluster
     except KeyboardInterrupt as e:
         signum = getattr(e, "signum", signal.SIGINT)
         kept = len(found) + len(run.computed)
+        if cdir is not None:  # the files are the truth (a signal may come after a rename)
+            kept = sum(1 for x in os.listdir(cdir) if x.startswith(digest + "-")
+                       and x.endswith(".json"))
         if cdir is None:
             raise Interrupted(f"after {kept} of {n} chunks", signum) from None
         raise Interrupted(f"{kept} of {n} chunks are kept in {cdir}; run the same command "

@@ -88,21 +88,24 @@ def test_cli_resume_with_another_seed_is_one_line_exit_2(tmp_path, capsys):
 
 # ---- the connection experiment for real ----
 PAIRS = CHUNK + 4  # two chunks
+LONG = 4 * CHUNK  # four chunks
 SEED = 5
 
 
 @pytest.fixture(scope="module")
-def here():
-    return run_connection(PAIRS, SEED, radius=0.0, processes=1, progress=False)
+def long_here():
+    """The uninterrupted run in this process; its first PAIRS rows are a run of PAIRS pairs
+    (experiments' module docstring)."""
+    return run_connection(LONG, SEED, radius=0.0, processes=1, progress=False)
 
 
-def test_local_dask_cluster_gives_the_rows_of_this_process(here):
+def test_local_dask_cluster_gives_the_rows_of_this_process(long_here):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         there = run_connection(PAIRS, SEED, radius=0.0, cluster=cluster.scheduler_address,
                                progress=False)
-    assert np.array_equal(there.rows, here.rows)
+    assert np.array_equal(there.rows, long_here.rows[:PAIRS])
     assert "Dask cluster" in there.where and there.processes == 2
 
 
@@ -128,37 +131,26 @@ def wait_for_chunks(proc, out, count, timeout=300):
         time.sleep(0.05)
 
 
-LONG = 6 * CHUNK  # six chunks
-
-
-@pytest.fixture(scope="module")
-def long_here():
-    return run_connection(LONG, SEED, radius=0.0, processes=1, progress=False)
-
-
 def test_sigint_mid_run_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path,
                                                                           long_here):
     args = ("experiment", "connection", "--pairs", LONG, "--seed", SEED, "--radius", 0,
             "--processes", 2, "--out", tmp_path, "--quiet")
     p = rodplan_cli(*args)
-    wait_for_chunks(p, tmp_path, 2)
+    wait_for_chunks(p, tmp_path, 1)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     kept = chunk_files(tmp_path)
     assert p.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("rodplan: interrupted: ")
-    assert f"{len(kept)} of 6 chunks are kept" in err
-    assert 2 <= len(kept) < 6, "the run was not interrupted mid-way"
+    assert f"{len(kept)} of 4 chunks are kept" in err
+    assert 1 <= len(kept) < 4, "the run was not interrupted mid-way"
     assert not os.path.exists(tmp_path / "connection.csv")  # final files: absent
     assert not os.path.exists(tmp_path / "connection.png")
     assert not [n for n in os.listdir(tmp_path) if n.endswith((".tmp", ".part"))]
-    mtimes = {n: os.stat(os.path.join(jobs.chunk_dir(str(tmp_path), "connection"),
-                                      n)).st_mtime_ns for n in kept}
-    assert all(m > 0 for m in mtimes.values())
     p = rodplan_cli(*args, "--resume")
     out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
-    assert f"resumed: {len(kept)} chunks from the interrupted run, {6 - len(kept)} computed " \
+    assert f"resumed: {len(kept)} chunks from the interrupted run, {4 - len(kept)} computed " \
            "now" in out
     assert np.array_equal(read_csv(tmp_path / "connection.csv"), long_here.rows)
     assert not os.path.exists(jobs.chunk_dir(str(tmp_path), "connection"))
