@@ -307,6 +307,15 @@ class _Dask:
         except ImportError:  # pragma: no cover - a dependency
             raise InvalidInputError("--cluster: the `distributed` package is not installed") \
                 from None
+        from distributed.comm.addressing import parse_address, parse_host_port
+
+        try:  # before Client: a malformed address leaves it half made
+            scheme, where = parse_address(str(address), strict=False)
+            if scheme in ("tcp", "tls"):
+                parse_host_port(where)
+        except (ValueError, TypeError) as e:
+            raise InvalidInputError(f"--cluster: expected a Dask scheduler address such as "
+                                    f"tcp://127.0.0.1:8786, got {address!r} ({e})") from None
         try:
             self.client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
         except (OSError, TimeoutError, ValueError, TypeError) as e:
@@ -364,11 +373,17 @@ def run_job(job: Job, out_dir: str | None, processes: int | None = None, cluster
     ChunkError when a chunk failed."""
     n = len(job.chunks)
     sizes = list(job.sizes) if job.sizes is not None else [1] * n
-    if out_dir is None:  # nothing written, nothing to resume
-        cdir, found = None, {}
-    else:
-        cdir, found = _prepare(job, out_dir, resume)
     digest = job.digest
+    ex = _Dask(cluster, job.name, digest) if cluster is not None else None
+    try:
+        if out_dir is None:  # nothing written, nothing to resume
+            cdir, found = None, {}
+        else:
+            cdir, found = _prepare(job, out_dir, resume)
+    except BaseException:
+        if ex is not None:
+            ex.close(abort=False)
+        raise
     decode = job.decode or (lambda r: r)
     results: list = [None] * n
     for k, r in found.items():
@@ -376,9 +391,7 @@ def run_job(job: Job, out_dir: str | None, processes: int | None = None, cluster
     todo = [(k, job.chunks[k]) for k in range(n) if k not in found]
     run = JobRun(results=results, reused=sorted(found))
     t0 = time.perf_counter()
-    if cluster is not None:
-        ex = _Dask(cluster, job.name, digest)
-    else:
+    if ex is None:
         p = int(processes or min(2, os.cpu_count() or 1))
         if p < 1:
             raise InvalidInputError(f"`processes` must be >= 1, got {processes}")

@@ -204,3 +204,29 @@ def test_chunk_files_hold_what_the_run_returns(tmp_path):
         data = json.load(f)
     assert data["index"] == 0 and data["hash"] == toy_job().digest
     assert data["result"] == toy({"seed": 1}, 0)
+
+
+@pytest.mark.slow
+def test_benchmark_resumed_keeps_the_finished_planner_and_merges_the_log(tmp_path):
+    from ompl_log_reader import read_log
+
+    from rodplan.planning.benchmark import benchmark
+    from rodplan.problem import load_problem
+
+    problem = load_problem(os.path.join(os.path.dirname(__file__), "..", "configs",
+                                        "figure1.yaml"))
+    out = str(tmp_path)
+    first = benchmark(problem, ["PRM", "RRTConnect"], 2, time_limit=0.5, seed=4, out_dir=out)
+    cdir = jobs.chunk_dir(out, "benchmark")
+    files = sorted(n for n in os.listdir(cdir) if n != "run.json")
+    assert len(files) == 2
+    os.unlink(os.path.join(cdir, files[1]))  # as if interrupted during RRTConnect
+    again = benchmark(problem, ["PRM", "RRTConnect"], 2, time_limit=0.5, seed=4, out_dir=out,
+                      resume=True)
+    assert again.chunks == (1, 1)
+    assert [r for r in again.runs if r["planner"] == "PRM"] == \
+        [r for r in first.runs if r["planner"] == "PRM"]  # kept, not run again
+    db = read_log(again.log)
+    names = [n for (n,) in db.execute("SELECT name FROM plannerConfigs ORDER BY id")]
+    assert names == ["geometric_PRM", "geometric_RRTConnect"]
+    assert db.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
