@@ -230,3 +230,40 @@ def test_benchmark_resumed_keeps_the_finished_planner_and_merges_the_log(tmp_pat
     names = [n for (n,) in db.execute("SELECT name FROM plannerConfigs ORDER BY id")]
     assert names == ["geometric_PRM", "geometric_RRTConnect"]
     assert db.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
+
+
+# ---- sweeps over rods ----
+def test_stiffness_syntax_lists_grids_and_duplicates():
+    from rodplan.commands.experiment import stiffness_list
+
+    assert stiffness_list(["1,1,1", "1,0.7,1.6"]) == [(1, 1, 1), (1, 0.7, 1.6)]
+    assert stiffness_list(["1,1,1;2,1,1"]) == [(1, 1, 1), (2, 1, 1)]
+    assert stiffness_list(["1,0.5:2,1:3"]) == [(1, 0.5, 1), (1, 0.5, 3), (1, 2, 1), (1, 2, 3)]
+    with pytest.raises(InvalidInputError, match="1,1,1 is given twice"):
+        stiffness_list(["1,1,1", "1,1:1,1"])
+    with pytest.raises(InvalidInputError, match="--stiffness: expected three numbers"):
+        stiffness_list(["1,1"])
+    with pytest.raises(InvalidInputError, match="--stiffness: expected three numbers"):
+        stiffness_list(["1,0:2,1"])
+
+
+def test_sweep_rows_are_each_rods_own_run(long_here, tmp_path):
+    from rodplan.experiments import CSV_HEADER, SWEEP_COLUMNS, rods_of, write_outputs
+
+    HALF = CHUNK // 2  # the first pairs of chunk 0 (a prefix of any longer run)
+
+    sweep = run_connection(HALF, SEED, stiffness=[(1, 1, 1), (1, 2, 1)], radius=0.0,
+                           processes=1, progress=False)
+    alone = run_connection(HALF, SEED, stiffness=(1, 2, 1), radius=0.0, processes=1,
+                           progress=False)
+    assert sweep.rows.shape == (2 * HALF, 20)
+    assert np.array_equal(sweep.rows[:HALF, :17], long_here.rows[:HALF])
+    assert np.array_equal(sweep.rows[HALF:, :17], alone.rows)
+    assert np.all(sweep.rows[HALF:, 17:] == (1, 2, 1))
+    assert [c for c, _ in rods_of(sweep.rows)] == [(1, 1, 1), (1, 2, 1)]
+    write_outputs(str(tmp_path), sweep)
+    with open(tmp_path / "connection.csv") as f:
+        assert f.readline().strip().split(",") == CSV_HEADER + SWEEP_COLUMNS
+    assert np.array_equal(read_csv(tmp_path / "connection.csv"), sweep.rows)
+    with open(tmp_path / "connection.png", "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
