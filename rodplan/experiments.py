@@ -499,14 +499,12 @@ def _panel(ax, rows: np.ndarray, col: int, nbins: int, hist: bool = True) -> lis
 def _save(fig, path: str) -> None:
     import matplotlib.pyplot as plt
 
-    tmp = path + ".tmp.png"
+    from .plots import _save as save_png
+
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        save_png(fig, path, dpi=110)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:

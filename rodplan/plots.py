@@ -347,10 +347,10 @@ def animation(out: PlanOutput, path: str, frames: int = 60, fps: int = 15) -> st
     return path
 
 
-def _save(fig, path: str) -> None:
+def _save(fig, path: str, dpi: int = 100) -> None:
     tmp = path + ".part.png"
     try:
-        fig.savefig(tmp, dpi=100)
+        fig.savefig(tmp, dpi=dpi)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

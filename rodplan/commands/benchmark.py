@@ -15,6 +15,7 @@ import os
 
 from ..cli import EXIT_OK, _positive_float, _Progress, _seed, register
 from ..errors import InvalidInputError
+from . import jobopts
 
 DEFAULT_PLANNERS = ("PRM", "LazyPRM", "RRTConnect")
 DEFAULT_RUNS = 10
@@ -40,15 +41,9 @@ def _args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resolution", metavar="DA", type=_positive_float,
                    help="motion-check resolution in chart units (default: "
                         "rodplan.planning.validity.default_resolution)")
-    p.add_argument("--processes", metavar="P", default="1",
-                   help="run the planners on P local processes, one planner each (default 1: "
-                        "one after another in this process, the timing undisturbed)")
-    p.add_argument("--cluster", metavar="ADDRESS", default=None,
-                   help="run the planners on this Dask scheduler, one planner per task (e.g. "
-                        "tcp://127.0.0.1:8786)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish an interrupted benchmark in DIR (its finished planners are "
-                        "kept)")
+    jobopts.add_arguments(p, None, "run the planners on P local processes, one planner each "
+                          "(default: one after another in this process, the timing "
+                          "undisturbed)", "planner")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
@@ -75,16 +70,6 @@ def parse_runs(text: str) -> int:
     return n
 
 
-def parse_processes(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = None
-    if n is None or n < 1:
-        raise InvalidInputError(f"--processes: must be an integer >= 1, got {text!r}")
-    return n
-
-
 def _run(args: argparse.Namespace) -> int:
     from .. import benchmarks, jobs
     from ..export import _write_text, write_atomically
@@ -99,10 +84,7 @@ def _run(args: argparse.Namespace) -> int:
                                 "are not supported")
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
-    processes = parse_processes(args.processes)
-    if processes != 1 and args.cluster is not None:
-        raise InvalidInputError(f"--processes: not used with --cluster {args.cluster} (the "
-                                "cluster's workers run the planners)")
+    processes = jobopts.processes(args) or 1
     progress = _Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=args.time, seed=args.seed,
                        simplify=not args.no_simplify, resolution=args.resolution,

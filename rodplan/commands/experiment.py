@@ -18,6 +18,7 @@ import numpy as np
 
 from ..cli import EXIT_OK, register
 from ..errors import InvalidInputError
+from . import jobopts
 
 #: default number of pairs: about a minute on two cores
 DEFAULT_PAIRS = 2000
@@ -89,16 +90,6 @@ def _radius(text: str) -> float:
     return r
 
 
-def _processes(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise InvalidInputError(f"--processes: expected an integer >= 1, got {text!r}")
-    return n
-
-
 def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pairs", metavar="N", default=str(DEFAULT_PAIRS),
                    help=f"pairs of valid samples (default {DEFAULT_PAIRS}, about a minute on "
@@ -113,14 +104,8 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
                         "configs/; 0 turns self-collision off)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
                    help=f"output directory (default {DEFAULT_OUT})")
-    p.add_argument("--processes", metavar="P", default=None,
-                   help="worker processes (default: the cores, at most 2; results do not "
-                        "depend on it)")
-    p.add_argument("--cluster", metavar="ADDRESS", default=None,
-                   help="run the chunks on this Dask scheduler (e.g. tcp://127.0.0.1:8786; "
-                        "the same results as local processes)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish an interrupted run in DIR (its finished chunks are kept)")
+    jobopts.add_arguments(p, None, "worker processes (default: the cores, at most 2; results "
+                          "do not depend on it)", "chunk")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
@@ -188,10 +173,7 @@ def _connection_run(args: argparse.Namespace) -> int:
     seed = _seed(args.seed)
     triples = stiffness_list(args.stiffness)
     radius = _radius(args.radius)
-    processes = None if args.processes is None else _processes(args.processes)
-    if processes is not None and args.cluster is not None:
-        raise InvalidInputError(f"--processes: not used with --cluster {args.cluster} (the "
-                                "cluster's workers run the chunks)")
+    processes = jobopts.processes(args)
     result = run_connection(pairs, seed, stiffness=triples[0] if len(triples) == 1 else triples,
                             radius=radius, processes=processes, progress=not args.quiet,
                             out_dir=args.out, cluster=args.cluster, resume=args.resume)
