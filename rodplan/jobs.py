@@ -331,11 +331,11 @@ class _Dask:
     def run(self, func, shared, todo):
         from distributed import as_completed
 
-        keys = {}
-        for k, chunk in todo:
-            f = self.client.submit(func, shared, chunk, key=f"{self.prefix}-{k}", pure=False)
-            keys[f.key] = k
-            self.futures.append(f)
+        common = self.client.scatter(shared, broadcast=True, hash=False)
+        names = [f"{self.prefix}-{k}" for k, _ in todo]
+        self.futures = self.client.map(func, [common] * len(todo), [c for _, c in todo],
+                                       key=names, pure=False)
+        keys = {f.key: k for f, (k, _) in zip(self.futures, todo, strict=True)}
         for f in as_completed(self.futures, loop=self.client.loop):
             k = keys[f.key]
             try:

@@ -9,7 +9,8 @@ the chunking would give on 16 or 64 workers.
 2. Speed-up: the connection experiment (``--pairs`` pairs, radius 0.01, seed 0) in this
    process (the baseline, 1 worker), on two local processes, and on the LocalCluster with 1
    and 2 workers (warmed up: the numba caches loaded); speed-up = baseline wall / wall.
-3. Projection: chunk k's compute time from the baseline run's per-pair times; W workers
+3. Projection: chunk k's compute time from the baseline run's per-pair times, scaled by the
+   share of a core the baseline process had (its CPU time / wall time); W workers
    take the chunks in order, each the next chunk when it is free (as Dask and the local pool
    do), and the client handles the results one at a time at the overhead per chunk measured
    in 1 (on the LocalCluster); T(W) = max(makespan, chunks x overhead) + start-up. For the
@@ -43,13 +44,20 @@ def noop(shared, chunk):
     return {"k": chunk}
 
 
-def overhead(where: str, out_dir: str | None, processes=None, cluster=None) -> float:
-    job = jobs.Job("noop", noop, None, list(range(EMPTY_CHUNKS)), {"n": EMPTY_CHUNKS})
+def _empty_run(n: int, out_dir, processes, cluster) -> float:
+    job = jobs.Job("noop", noop, None, list(range(n)), {"n": n})
     t0 = time.perf_counter()
     jobs.run_job(job, out_dir, processes=processes, cluster=cluster, progress=False)
     if out_dir is not None:
         jobs.clear(out_dir, "noop")
-    return (time.perf_counter() - t0) / EMPTY_CHUNKS
+    return time.perf_counter() - t0
+
+
+def overhead(where: str, out_dir: str | None, processes=None, cluster=None) -> float:
+    """Seconds per empty chunk: (wall of EMPTY_CHUNKS - wall of 2) / (EMPTY_CHUNKS - 2), so
+    the start-up (spawning a pool, connecting to the scheduler) is not counted."""
+    two = _empty_run(2, out_dir, processes, cluster)
+    return (_empty_run(EMPTY_CHUNKS, out_dir, processes, cluster) - two) / (EMPTY_CHUNKS - 2)
 
 
 def pool_start() -> float:
@@ -82,7 +90,9 @@ def main() -> None:
     start_local = pool_start()
     over["2 local processes, chunk files"] = overhead("local", tmp, processes=2)
     walls = {}
+    cpu0 = time.process_time()
     base = run_connection(args.pairs, 0, radius=0.01, processes=1, progress=False)
+    cpu_share = (time.process_time() - cpu0) / base.wall_s  # < 1 on a shared machine
     walls["1: this process"] = base.wall_s
     walls["2: local processes"] = run_connection(args.pairs, 0, radius=0.01, processes=2,
                                                  progress=False).wall_s
@@ -108,7 +118,10 @@ def main() -> None:
     for k, v in walls.items():
         print(f"  {k}: {v:.1f} s, speed-up {walls['1: this process'] / v:.2f}, "
               f"{1e3 * v / args.pairs:.1f} ms per pair")
-    per_pair = base.times.sum(axis=1)
+    per_pair = base.times.sum(axis=1) * cpu_share  # what a core of its own would take
+    print(f"this process had {100 * cpu_share:.0f} % of a core in the baseline run: "
+          f"{1e3 * per_pair.mean():.1f} ms of CPU per pair, "
+          f"{1 / per_pair.mean():.1f} pairs per second per core")
     chunk_s = np.add.reduceat(per_pair, np.arange(0, len(per_pair), CHUNK))
     o = over["LocalCluster, 2 workers, chunk files"]
     rng = np.random.default_rng(0)
