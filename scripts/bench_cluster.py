@@ -136,11 +136,12 @@ def main() -> None:
     for w, s, tb in zip(W, s_small, t_big, strict=True):
         print(f"  {w:3d} workers: {args.pairs} pairs speed-up {s:5.2f}; 1,000,000 pairs "
               f"speed-up {t1_big / tb:6.2f}, {tb / 3600:.2f} h")
-    plot(args.out, W, s_small, [t1_big / t for t in t_big], walls, over, args.pairs)
+    plot(args.out, W, s_small, [t1_big / t for t in t_big], walls, over, args.pairs,
+         float(np.mean(chunk_s)))
     print(f"wrote {args.out}")
 
 
-def plot(path, W, s_small, s_big, walls, over, pairs):
+def plot(path, W, s_small, s_big, walls, over, pairs, chunk_cpu):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -151,14 +152,16 @@ def plot(path, W, s_small, s_big, walls, over, pairs):
     a.plot(W, s_small, "o-", label=f"model, {pairs} pairs ({pairs // CHUNK} chunks)")
     a.plot(W, s_big, "s-", label=f"model, 1,000,000 pairs ({BIG // CHUNK} chunks)")
     base = walls["1: this process"]
+    marks = {"this process": "ko", "local processes": "kv", "LocalCluster": "k^"}
     for k, v in walls.items():
-        n = int(k.split(":")[0])
-        a.plot([n], [base / v], "k^" if "Local" in k else "kv", ms=8,
-               label=f"measured: {k.split(': ')[1]}")
+        n, kind = k.split(": ")
+        a.plot([int(n)], [base / v], marks[kind], ms=8, mfc="none" if n == "1" else "k",
+               label=f"measured, {n} worker{'s' if n != '1' else ''}: {kind}")
     a.set_xscale("log", base=2)
     a.set_yscale("log", base=2)
     a.set_xticks(W, [str(w) for w in W])
-    a.set_yticks(W, [str(w) for w in W])
+    a.set_yticks([0.5, *W], ["0.5", *[str(w) for w in W]])
+    a.set_ylim(0.35, 90)
     a.set_xlabel("workers")
     a.set_ylabel("speed-up against 1 worker")
     a.grid(alpha=0.3)
@@ -169,8 +172,8 @@ def plot(path, W, s_small, s_big, walls, over, pairs):
     b.set_yticks(range(len(names)), names, fontsize=8)
     b.set_xlabel("overhead per chunk [ms] (empty chunks)")
     b.grid(alpha=0.3, axis="x")
-    b.set_title(f"overhead per chunk (a chunk of {CHUNK} pairs computes for "
-                f"~{1e3 * base / max(1, pairs // CHUNK):.0f} ms here)", fontsize=10)
+    b.set_title(f"overhead per chunk (a chunk of {CHUNK} pairs: "
+                f"{chunk_cpu:.2f} s of CPU)", fontsize=10)
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -61,6 +61,34 @@ def test_toy_interrupted_then_resumed_gives_the_same_results_without_recomputing
     assert again.results == full  # in chunk order, as an uninterrupted run
 
 
+def test_progress_bar_on_a_terminal_with_rate_and_time_left():
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    code = ("import time; from rodplan import jobs; jobs.run_job(jobs.Job('toy', lambda s, c: "
+            "time.sleep(0.5) or c, None, list(range(6)), {}), None, processes=1)")
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=slave, stdout=subprocess.DEVNULL)
+    os.close(slave)
+    text = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        text += chunk
+    os.close(master)
+    assert p.wait(60) == 0
+    last = text.decode(errors="replace").replace("\r", "\n").strip().splitlines()[-1]
+    # tqdm's line: name, 6 of 6 done, elapsed<left, rate
+    assert last.startswith("toy: 100%") and "6/6 [00:0" in last and "chunk/s]" in last, last
+
+
 def test_resume_with_other_parameters_is_refused_naming_them(tmp_path):
     out = str(tmp_path)
     with pytest.raises(jobs.Interrupted):
@@ -150,6 +178,7 @@ def test_sigint_mid_run_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_p
     p = rodplan_cli(*args, "--resume")
     out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
+    assert err == ""  # stderr is not a terminal: no progress bar
     assert f"resumed: {len(kept)} chunks from the interrupted run, {4 - len(kept)} computed " \
            "now" in out
     assert np.array_equal(read_csv(tmp_path / "connection.csv"), long_here.rows)

@@ -20,6 +20,10 @@ How :func:`benchmark` runs:
   not used here) by the fraction of valid motion checks of the run.
 - ``Benchmark.results()`` is OMPL's log of each planner (``saveResultsToStream``);
   :func:`merge_logs` joins them into one log with every planner.
+- Each planner is one chunk of a :class:`rodplan.jobs.Job` (:func:`benchmark_chunk`): by
+  default the planners run one after another in this process; they can run on local processes
+  or a Dask cluster, each planner's log kept in the output directory as it finishes, and an
+  interrupted benchmark resumed (the planners finished are not run again).
 
 B-connection: OMPL's simplification puts new vertices on the straight line in A between two
 vertices (``PathGeometric::subdivide``, shortcuts), which is not a B-edge's path, so with
