@@ -130,10 +130,6 @@ def _write_json(path: str, obj) -> None:
         raise
 
 
-def _describe(params: dict) -> str:
-    return ", ".join(f"{k} {json.dumps(v, default=str)}" for k, v in sorted(params.items()))
-
-
 def _prepare(job: Job, out_dir: str, resume: bool) -> tuple[str, dict[int, Any]]:
     """The chunk directory (made, with run.json) and the results found there (resume)."""
     cdir = chunk_dir(out_dir, job.name)

@@ -44,20 +44,41 @@ def noop(shared, chunk):
     return {"k": chunk}
 
 
-def _empty_run(n: int, out_dir, processes, cluster) -> float:
+def _proc_cpu() -> float:
+    t = os.times()
+    return t.user + t.system
+
+
+def _cpu(client=None) -> np.ndarray:
+    """CPU seconds so far: [this process, its waited-for children + Dask workers, Dask
+    scheduler]."""
+    t = os.times()
+    workers = t.children_user + t.children_system
+    sched = 0.0
+    if client is not None:
+        sched = client.run_on_scheduler(_proc_cpu)
+        workers += sum(client.run(_proc_cpu).values())
+    return np.array([t.user + t.system, workers, sched])
+
+
+def _empty_run(n: int, out_dir, processes, cluster, client):
     job = jobs.Job("noop", noop, None, list(range(n)), {"n": n})
+    c0 = _cpu(client)
     t0 = time.perf_counter()
     jobs.run_job(job, out_dir, processes=processes, cluster=cluster, progress=False)
     if out_dir is not None:
         jobs.clear(out_dir, "noop")
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _cpu(client) - c0
 
 
-def overhead(where: str, out_dir: str | None, processes=None, cluster=None) -> float:
-    """Seconds per empty chunk: (wall of EMPTY_CHUNKS - wall of 2) / (EMPTY_CHUNKS - 2), so
-    the start-up (spawning a pool, connecting to the scheduler) is not counted."""
-    two = _empty_run(2, out_dir, processes, cluster)
-    return (_empty_run(EMPTY_CHUNKS, out_dir, processes, cluster) - two) / (EMPTY_CHUNKS - 2)
+def overhead(out_dir: str | None, processes=None, cluster=None, client=None):
+    """Per empty chunk: (wall seconds, CPU seconds [this process, workers, scheduler]), as
+    (run of EMPTY_CHUNKS - run of 2) / (EMPTY_CHUNKS - 2), so that the start-up (spawning a
+    pool, connecting to the scheduler) is not counted. The CPU times hardly depend on how
+    loaded the machine is; the wall time does."""
+    w2, c2 = _empty_run(2, out_dir, processes, cluster, client)
+    w, c = _empty_run(EMPTY_CHUNKS, out_dir, processes, cluster, client)
+    return (w - w2) / (EMPTY_CHUNKS - 2), (c - c2) / (EMPTY_CHUNKS - 2)
 
 
 def pool_start() -> float:
@@ -85,10 +106,10 @@ def main() -> None:
 
     tmp = tempfile.mkdtemp(prefix="bench_cluster.")
     over = {}
-    over["this process, no files"] = overhead("here", None, processes=1)
-    over["this process, chunk files"] = overhead("here", tmp, processes=1)
+    over["this process, no files"] = overhead(None, processes=1)
+    over["this process, chunk files"] = overhead(tmp, processes=1)
     start_local = pool_start()
-    over["2 local processes, chunk files"] = overhead("local", tmp, processes=2)
+    over["2 local processes, chunk files"] = overhead(tmp, processes=2)
     walls = {}
     cpu0 = time.process_time()
     base = run_connection(args.pairs, 0, radius=0.01, processes=1, progress=False)
@@ -103,15 +124,17 @@ def main() -> None:
                 CHUNK, 99, radius=0.01, processes=1, progress=False) and None)  # warm up
             if n == 2:
                 over["LocalCluster, 2 workers, chunk files"] = overhead(
-                    "dask", tmp, cluster=lc.scheduler_address)
+                    tmp, cluster=lc.scheduler_address, client=c)
             r = run_connection(args.pairs, 0, radius=0.01, cluster=lc.scheduler_address,
                                progress=False, out_dir=tmp)
             jobs.clear(tmp, "connection")
             assert np.array_equal(r.rows, base.rows)
             walls[f"{n}: LocalCluster"] = r.wall_s
-    print(f"overhead per chunk (wall / {EMPTY_CHUNKS} empty chunks):")
-    for k, v in over.items():
-        print(f"  {k}: {1e3 * v:.2f} ms")
+    print(f"overhead per chunk ({EMPTY_CHUNKS} empty chunks), ms: wall; CPU of this process, "
+          "of the workers, of the scheduler")
+    for k, (w, c) in over.items():
+        print(f"  {k}: wall {1e3 * w:.2f}; CPU {1e3 * c[0]:.2f}, {1e3 * c[1]:.2f}, "
+              f"{1e3 * c[2]:.2f}")
     print(f"start-up of 2 local processes: {start_local:.2f} s")
     print(f"connection experiment, {args.pairs} pairs ({args.pairs // CHUNK} chunks of "
           f"{CHUNK}), radius 0.01:")
@@ -123,7 +146,9 @@ def main() -> None:
           f"{1e3 * per_pair.mean():.1f} ms of CPU per pair, "
           f"{1 / per_pair.mean():.1f} pairs per second per core")
     chunk_s = np.add.reduceat(per_pair, np.arange(0, len(per_pair), CHUNK))
-    o = over["LocalCluster, 2 workers, chunk files"]
+    _, (o_client, o_worker, o_sched) = over["LocalCluster, 2 workers, chunk files"]
+    o = max(o_client, o_sched)  # serial: the client and the scheduler handle every chunk
+    chunk_s = chunk_s + o_worker  # what each chunk costs its worker beyond the work
     rng = np.random.default_rng(0)
     big = rng.choice(chunk_s, BIG // CHUNK)
     W = np.array([1, 2, 4, 8, 16, 32, 64])
@@ -131,8 +156,9 @@ def main() -> None:
     s_small = [t1 / makespan(chunk_s, w, o, 0.0) for w in W]
     t1_big = makespan(big, 1, o, 0.0)
     t_big = [makespan(big, w, o, 0.0) for w in W]
-    print(f"model: chunk compute time median {np.median(chunk_s):.3f} s, mean "
-          f"{chunk_s.mean():.3f} s; client overhead {1e3 * o:.2f} ms per chunk")
+    print(f"model: chunk time on a core of its own median {np.median(chunk_s):.3f} s, mean "
+          f"{chunk_s.mean():.3f} s; serial cost per chunk (client or scheduler, CPU) "
+          f"{1e3 * o:.2f} ms")
     for w, s, tb in zip(W, s_small, t_big, strict=True):
         print(f"  {w:3d} workers: {args.pairs} pairs speed-up {s:5.2f}; 1,000,000 pairs "
               f"speed-up {t1_big / tb:6.2f}, {tb / 3600:.2f} h")
@@ -168,10 +194,17 @@ def plot(path, W, s_small, s_big, walls, over, pairs, chunk_cpu):
     a.legend(fontsize=8)
     a.set_title("connection experiment: speed-up against workers")
     names = list(over)
-    b.barh(range(len(names)), [1e3 * over[n] for n in names], color="tab:blue")
-    b.set_yticks(range(len(names)), names, fontsize=8)
+    y = np.arange(len(names))
+    parts = ("this process", "workers", "scheduler")
+    for i, part in enumerate(parts):
+        b.barh(y + (i - 1) * 0.25, [1e3 * over[n][1][i] for n in names], height=0.25,
+               label=f"CPU of {part}")
+    b.plot([1e3 * over[n][0] for n in names], y, "kD", label="wall (loaded machine)")
+    b.set_yticks(y, names, fontsize=8)
+    b.set_xscale("symlog", linthresh=0.1)
     b.set_xlabel("overhead per chunk [ms] (empty chunks)")
     b.grid(alpha=0.3, axis="x")
+    b.legend(fontsize=8)
     b.set_title(f"overhead per chunk (a chunk of {CHUNK} pairs: "
                 f"{chunk_cpu:.2f} s of CPU)", fontsize=10)
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
