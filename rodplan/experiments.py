@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import checks
 from .connect import a_line, b_connect, default_resolution, distance_b
 from .errors import InvalidInputError
 from .freeconf import FreeConf
@@ -275,18 +276,9 @@ def connection_chunk(shared, task) -> dict:
 
 def check_settings(pairs, stiffness, radius) -> tuple[int, tuple, float]:
     """Validated (pairs, stiffness, radius); InvalidInputError naming the bad one."""
-    try:
-        n = int(pairs)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`pairs` must be an integer >= 1, got {pairs!r}") from None
-    if n != pairs or n < 1:
-        raise InvalidInputError(f"`pairs` must be an integer >= 1, got {pairs!r}")
-    c = np.asarray(stiffness, dtype=float) if np.ndim(stiffness) == 1 else None
-    if c is None or c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
-        raise InvalidInputError(f"`stiffness` must be three finite numbers > 0, got {stiffness!r}")
-    r = float(radius)
-    if not (np.isfinite(r) and r >= 0):
-        raise InvalidInputError(f"`radius` must be a finite number >= 0, got {radius!r}")
+    n = checks.integer(pairs, "`pairs`", low=1)
+    c = checks.stiffness(stiffness, "`stiffness`")
+    r = checks.number(radius, "`radius`", strict=False)
     return n, tuple(float(x) for x in c), r
 
 
@@ -305,15 +297,14 @@ def connection_job(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
     for c in triples:
         pairs, c, radius = check_settings(pairs, c, radius)
         rod = Rod(c, radius, length)
-        res = default_resolution(rod) if resolution is None else float(resolution)
-        if not res > 0:
-            raise InvalidInputError(f"`resolution` must be a number > 0, got {resolution!r}")
+        res = (default_resolution(rod) if resolution is None
+               else checks.number(resolution, "`resolution`"))
         box = box or Box()
         setups.append((c, radius, float(length), res, box))
         checked.append(c)
     if len(set(checked)) < len(checked):
         raise InvalidInputError(f"`stiffness`: a triple is given twice in {checked}")
-    seed = int(seed)
+    seed = checks.seed(seed, "`seed`")
     chunks = [(j, seed, k, min(CHUNK, pairs - k * CHUNK))
               for j in range(len(setups)) for k in range((pairs + CHUNK - 1) // CHUNK)]
     params = {"experiment": "connection", "pairs": pairs, "seed": seed,
@@ -340,6 +331,8 @@ def run_connection(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
     of an interrupted run). Progress bar on stderr. With several stiffness triples the rows
     gain the columns c1, c2, c3 (rod after rod) and ``stiffness`` is the tuple of triples."""
     job = connection_job(pairs, seed, stiffness, radius, length, box, resolution)
+    if processes is not None:
+        processes = checks.integer(processes, "`processes`", low=1)
     run = run_job(job, out_dir, processes=processes, cluster=cluster, resume=resume,
                   progress=progress)
     setups = job.shared
@@ -406,8 +399,8 @@ def claim_check(rows: np.ndarray, nbins: int = 12, min_count: int = 20) -> list[
 
 
 def write_csv(path: str, rows: np.ndarray) -> None:
-    """connection.csv (CONTRACT section 6), written to a temporary file and renamed; rows of a
-    sweep (20 columns) add the columns of SWEEP_COLUMNS."""
+    """connection.csv (header ``CSV_HEADER``), written to a temporary file and renamed; rows
+    of a sweep (20 columns) add the columns of SWEEP_COLUMNS."""
     header = CSV_HEADER + (SWEEP_COLUMNS if rows.shape[1] == 20 else [])
     tmp = path + ".tmp"
     try:

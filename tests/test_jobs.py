@@ -239,7 +239,7 @@ def test_chunk_files_hold_what_the_run_returns(tmp_path):
 def test_benchmark_resumed_keeps_the_finished_planner_and_merges_the_log(tmp_path):
     from ompl_log_reader import read_log
 
-    from rodplan.planning.benchmark import benchmark
+    from rodplan.planning.ompl_benchmark import benchmark
     from rodplan.problem import load_problem
 
     problem = load_problem(os.path.join(os.path.dirname(__file__), "..", "configs",
@@ -270,9 +270,9 @@ def test_stiffness_syntax_lists_grids_and_duplicates():
     assert stiffness_list(["1,0.5:2,1:3"]) == [(1, 0.5, 1), (1, 0.5, 3), (1, 2, 1), (1, 2, 3)]
     with pytest.raises(InvalidInputError, match="1,1,1 is given twice"):
         stiffness_list(["1,1,1", "1,1:1,1"])
-    with pytest.raises(InvalidInputError, match="--stiffness: expected three numbers"):
+    with pytest.raises(InvalidInputError, match="--stiffness: must be three finite numbers > 0"):
         stiffness_list(["1,1"])
-    with pytest.raises(InvalidInputError, match="--stiffness: expected three numbers"):
+    with pytest.raises(InvalidInputError, match="--stiffness: must be three finite numbers > 0"):
         stiffness_list(["1,0:2,1"])
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 
+from .. import checks
 from ..errors import InvalidInputError
+from .common import option
 
 
 def add_arguments(p: argparse.ArgumentParser, processes_default: str | None,
@@ -23,15 +25,9 @@ def add_arguments(p: argparse.ArgumentParser, processes_default: str | None,
 def processes(args: argparse.Namespace) -> int | None:
     """--processes checked (an integer >= 1, or None when not given), and not with
     --cluster."""
-    if args.processes is None:
+    n = option(args.processes, "--processes", checks.integer, int, low=1)
+    if n is None:
         return None
-    try:
-        n = int(args.processes)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise InvalidInputError(f"--processes: expected an integer >= 1, got "
-                                f"{args.processes!r}")
     if args.cluster is not None:
         raise InvalidInputError(f"--processes: not used with --cluster {args.cluster} (the "
                                 "cluster's workers run the work)")
