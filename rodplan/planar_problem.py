@@ -144,8 +144,21 @@ class PlanarProblem(Problem):
     def goals(self) -> np.ndarray:
         return np.vstack([self.via.reshape(-1, 3), self.goal[None, :]])
 
-    def tip_poses(self, A) -> np.ndarray:
-        return self.rod.tip_pose(np.atleast_2d(A))
+    @property
+    def pose_rod(self):
+        return _PoseTips(self.rod)
+
+
+class _PoseTips:
+    """The planar rod's tips as (k, 4, 4) poses in the plane z = 0 (for code that works with
+    gripper poses: ``.tip(A)``, ``.length``)."""
+
+    def __init__(self, rod: PlanarRod):
+        self.length = rod.length
+        self._rod = rod
+
+    def tip(self, A) -> np.ndarray:
+        return self._rod.tip_pose(A)
 
 
 def _point(value, key: str) -> np.ndarray:

@@ -39,7 +39,7 @@ RECHECK_RTOL = 1e-6
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
-         "base_pose", "seed"),
+         "base_pose", "seed", "execution", "robot"),
     "rod": ("stiffness", "radius", "length"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
@@ -116,9 +116,24 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    execution: object = None  # rodplan.timing.Execution or None
+    robot: object = None  # rodplan.robot.Arm or None
     #: coordinates of a chart point, of which the first n_moments are moments
     dim: ClassVar[int] = 6
     n_moments: ClassVar[int] = 3
+
+    @cached_property
+    def robot_check(self):
+        """The arm's part of validity (``rodplan.robot.check.RobotCheck``, its start joints
+        set from the start), or None without a robot."""
+        if self.robot is None:
+            return None
+        from .robot.check import RobotCheck
+
+        check = RobotCheck(self.robot, self.rod, self.base_pose, self.obstacles,
+                           self.freeconf.nodes_for)
+        check.set_start(self.start)
+        return check
 
     @cached_property
     def collision(self):
@@ -145,9 +160,11 @@ class Problem:
         """(k + 1, 6): the via points, then the goal."""
         return np.vstack([self.via.reshape(-1, 6), self.goal[None, :]])
 
-    def tip_poses(self, A) -> np.ndarray:
-        """(k, 4, 4) tip poses in the base frame of chart points A (k, dim)."""
-        return self.rod.tip(A)
+    @property
+    def pose_rod(self):
+        """The rod as far as tip poses go: ``.tip(A)`` -> (k, 4, 4) in the base frame and
+        ``.length`` (the planar rod's tips are (x, y, theta); PlanarProblem adapts them)."""
+        return self.rod
 
     def replace(self, **changes) -> Problem:
         """A copy with some fields changed (validated again)."""
@@ -210,6 +227,8 @@ def state_verdict(p: Problem, a) -> tuple[bool, str]:
     if not stable[0]:
         return False, (f"unstable at t = {s_first[0] / p.rod.length:.4g} (conjugate point, "
                        f"Theorem 7, found at rtol {RECHECK_RTOL:g})")
+    if p.robot_check is not None:
+        return p.robot_check.verdict(a)
     return True, "valid"
 
 
@@ -271,11 +290,20 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         _mapping(base_d, "base_pose")
         base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
 
+    execution = robot = None
+    if top.get("execution") is not None:
+        from .timing import Execution
+
+        execution = Execution.from_spec(top["execution"])
+    if top.get("robot") is not None:
+        from .robot import Arm
+
+        robot = Arm.from_spec(top["robot"], base_dir)
     problem = Problem(
         rod=rod, moment_max=moment_max, force_max=force_max, start=start, goal=goal, via=via,
         planner=name, planner_params=dict(params), time_limit=time_limit,
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
-        seed=top.get("seed"),
+        seed=top.get("seed"), execution=execution, robot=robot,
     )
     return validate(problem, check_states=check_states)
 

@@ -17,9 +17,10 @@ Pipeline (paper section 6.1):
    vertices on the straight line in A, which is not the edge's path).
 5. Dense interpolation at the motion-check resolution: the points of every segment are exactly
    those the motion validator tested (A: the straight line; B: alpha(s) of the continuation,
-   refined to the same resolution). Every output state is validated again with FREECONF;
-   if one fails after simplification the unsimplified path is used, and if that fails too the
-   result is not solved (and says which state failed).
+   refined to the same resolution), then refined until consecutive tips are close in the
+   gripper's space too (:mod:`rodplan.gripper_refine`). Every output state is validated again
+   with FREECONF; if one fails after simplification the unsimplified path is used, and if
+   that fails too the result is not solved (and says which state failed).
 6. The gripper trajectory beta(s) = base_pose tip(alpha(s)) (tips at the accurate tolerance of
    ``Rod.tip``; with B-connection it follows the straight lines in B between the vertices), and
    the rod's centre line at every output state, in the world frame.
@@ -39,6 +40,7 @@ import numpy as np
 from .. import checks
 from ..checks import SEED_MAX
 from ..errors import PlanningError, RodplanError
+from ..gripper_refine import refine
 from ..problem import RECHECK_RTOL, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
@@ -77,6 +79,7 @@ class PlanResult:
             the time they took [s], motion checks.
         goal_distance: distance in the chart from the path's end to the goal.
         local_connection: 'A' or 'B' (paper section 5.5), the motion validator used.
+        joints: (k, nq) the arm's joints at each state (with a robot; else empty).
     """
 
     solved: bool
@@ -103,6 +106,7 @@ class PlanResult:
     motions: int = 0
     goal_distance: float = math.inf
     local_connection: str = "A"
+    joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def checks_per_second(self) -> float:
@@ -132,7 +136,7 @@ class _Run:
         self.first_solution = first_solution
         self.progress = progress
         kw = {} if stride is None else {"stride": stride}
-        self.checker = Checker(problem.freeconf, resolution, **kw)
+        self.checker = Checker(problem.freeconf, resolution, extra=problem.robot_check, **kw)
         self.space = make_box_space(problem.half_widths)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker)
@@ -358,7 +362,10 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
                 continue
         else:
             A, flags = densify(run.checker, W)
+        A, flags, tips = refine(problem.pose_rod, A, flags)  # dense in the gripper's space too
         bad, why, pos = recheck(problem, A, n_nodes)
+        if bad < 0 and problem.robot_check is not None:  # the arm along the output path
+            joints, bad, why = track_output(problem, tips, pos)
         if bad < 0:
             break
         failures.append(f"state {bad} of {len(A)} of the {'simplified' if simplified else 'raw'}"
@@ -373,7 +380,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     result.waypoints = W
     result.path, result.is_waypoint = A, flags
     result.s, result.path_length_a = arclength(A)
-    result.tips = problem.tip_poses(A)
+    result.tips = tips
+    if problem.robot_check is not None:
+        result.joints = joints
     result.gripper = problem.base_pose[None, :, :] @ result.tips
     R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
     result.positions = pos @ R.T + t
@@ -400,6 +409,15 @@ def recheck(problem: Problem, A: np.ndarray, n_nodes: int) -> tuple[int, str, np
     t = s_first[bad] / problem.rod.length
     return bad, (f"unstable at t = {t:.4g} at rtol {RECHECK_RTOL:g} (a conjugate point "
                  "FREECONF's faster verdict missed)"), pos
+
+
+def track_output(problem: Problem, tips: np.ndarray, pos: np.ndarray):
+    """The arm's joints along the output path from the start's (``RobotCheck.track``):
+    (joints, index of the first failing state or -1, why)."""
+    R, t = problem.base_pose[:3, :3], problem.base_pose[:3, 3]
+    check = problem.robot_check
+    joints, bad, why = check.track(problem.base_pose @ tips, pos @ R.T + t, check.q_ref)
+    return joints, bad, (f"the arm along the path: {why}" if bad >= 0 else "")
 
 
 def _join(legs_W: list[np.ndarray]) -> np.ndarray:
