@@ -37,7 +37,7 @@ from ..connect import b_connect, b_line, newton_tip
 from ..errors import InvalidInputError
 from ..mechanics import Rod
 from ._ompl import ob
-from .space import set_state, to_array
+from .space import PLAIN, Chart
 from .validity import Checker, _guarded
 
 #: smallest continuation step of the refinement (in s) before it gives up
@@ -164,21 +164,23 @@ class BConnectionMotion(ob.MotionValidator):
         si: the space information.
         checker: the problem's Checker (FREECONF, counts; its resolution bounds the spacing).
         rod: the rod.
+        chart: the planning coordinates of OMPL's states.
     """
 
-    def __init__(self, si, checker: Checker, rod: Rod):
+    def __init__(self, si, checker: Checker, rod: Rod, chart: Chart = PLAIN):
         super().__init__(si)
         self.checker = checker
         self.rod = rod
+        self.chart = chart
 
     def _check(self, s1, s2, last_valid) -> bool:
         self.checker.motions += 1
-        e = b_edge(self.checker, self.rod, to_array(s1), to_array(s2),
+        e = b_edge(self.checker, self.rod, self.chart.to_array(s1), self.chart.to_array(s2),
                    need_last=last_valid is not None)
         self.checker.valid_motions += e.connected
         if not e.connected and last_valid is not None:
             if last_valid.first is not None:
-                set_state(last_valid.first, e.alpha[-1])
+                self.chart.set_state(last_valid.first, e.alpha[-1])
             last_valid.second = float(e.s[-1])
         return e.connected
 

@@ -12,7 +12,8 @@ How :func:`benchmark` runs:
   SimpleSetup of them with the problem's start and goal.
 - OMPL runs the planner ``runs`` times for at most ``time_limit`` seconds each (clearing the
   planner between runs) and records its usual properties per run: time (of ``solve``), solved
-  (exactly), status, solution length (in the chart, between the path's vertices), correctness,
+  (exactly), status, solution length (between the path's vertices, in the planner's
+  coordinates y of :mod:`.metric`; "path length in A" is in the chart), correctness,
   simplification (OMPL's ``SimpleSetup.simplifySolution``, when ``simplify``), graph states and
   motions, the planner's own properties and its progress properties.
 - A post-run event adds rodplan's properties, :data:`RUN_PROPERTIES`, and replaces OMPL's
@@ -43,7 +44,6 @@ from ._ompl import og, ot
 from .bconnection import densify_b
 from .registry import VALID_MILESTONES, make_planner, planner_class
 from .solve import _Run, seed_rngs
-from .space import make_state, path_to_array
 from .validity import default_resolution
 
 #: rodplan's properties of every run (name and OMPL type -> meaning)
@@ -243,9 +243,10 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
                      f"{run.checker.checks - books.base[0]} state checks")
 
     run.checker.on_batch = on_batch
+    run.set_query(problem.start, problem.goal)
     ss = og.SimpleSetup(run.si)
-    ss.setStartAndGoalStates(make_state(run.space, problem.start),
-                             make_state(run.space, problem.goal))
+    ss.setStartAndGoalStates(run.chart.make_state(run.space, problem.start),
+                             run.chart.make_state(run.space, problem.goal))
     bench = ot.Benchmark(ss, _experiment_name(problem))
     values = (problem.source or "", problem.local_connection, _num(res), str(seed),
               str(int(simplify)), str(len(problem.obstacles)))
@@ -313,7 +314,7 @@ def _record(problem, run, books, ss, props) -> None:
     props["motion checks INTEGER"] = str(motions)
     props["valid segment fraction REAL"] = _num(books.valid_fraction())
     if ss.haveSolutionPath():
-        W = path_to_array(ss.getSolutionPath())
+        W = run.chart.path_to_array(ss.getSolutionPath())
         if problem.local_connection == "B":
             A, _, why = densify_b(run.checker, problem.rod, W)
             length = math.nan if why else float(np.linalg.norm(np.diff(A, axis=0), axis=1).sum())

@@ -40,8 +40,9 @@ from ..errors import InvalidInputError
 from ..problem import RECHECK_RTOL, SEED_MAX, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
+from .metric import chart_scale
 from .registry import VALID_MILESTONES, make_planner
-from .space import make_space, make_state, path_to_array
+from .space import Chart
 from .validity import (
     BatchValidStateSampler,
     Checker,
@@ -125,24 +126,29 @@ class _Run:
 
     def __init__(self, problem: Problem, resolution: float, rng: np.random.Generator,
                  progress: Callable[[str], None] | None, stride: int | None,
-                 first_solution: bool, planner_name: str):
+                 first_solution: bool, planner_name: str, metric: str = "stable"):
         self.problem = problem
         self.first_solution = first_solution
         self.progress = progress
         kw = {} if stride is None else {"stride": stride}
         self.checker = Checker(problem.freeconf, resolution, **kw)
-        self.space = make_space(problem.moment_max, problem.force_max)
+        self.chart = Chart(problem.moment_max, problem.force_max,
+                           chart_scale(problem.rod, problem.moment_max, problem.force_max,
+                                       metric))
+        self.space = self.chart.make_space()
         self.si = ob.SpaceInformation(self.space)
-        self.validity = StateValidity(self.si, self.checker)
+        self.validity = StateValidity(self.si, self.checker, self.chart)
         self.local_connection = problem.local_connection
         if problem.local_connection == "B":
-            self.motion = BConnectionMotion(self.si, self.checker, problem.rod)
+            self.motion = BConnectionMotion(self.si, self.checker, problem.rod, self.chart)
         else:
-            self.motion = StraightLineMotion(self.si, self.checker)
+            self.motion = StraightLineMotion(self.si, self.checker, self.chart)
         self.samplers = []
+        #: chart points of the current query (start, goal): the lazy planners' query bias
+        self.query: list[np.ndarray] = []
 
         def alloc(si):
-            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng)
+            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart)
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
 
@@ -151,13 +157,15 @@ class _Run:
         self.si.setMotionValidator(self.motion)
         self.si.setValidStateSamplerAllocator(self._alloc)
         self.si.setStateValidityCheckingResolution(
-            min(1.0, resolution / self.space.getMaximumExtent())
+            # in y: a step of `resolution` in the chart is at least min(w) * resolution long
+            min(1.0, resolution * float(self.chart.w.min()) / self.space.getMaximumExtent())
         )
         self.si.setup()
         if planner_name in VALID_MILESTONES:  # after setup: its sanity checks sample 100 states
 
             def alloc_uniform(space):
                 s = ValidUniformStateSampler(space, alloc(self.si))
+                s.near = self.query
                 self.samplers.append(s)
                 return s
 
@@ -177,6 +185,10 @@ class _Run:
             c = self.checker
             self.progress(f"{self.phase}: {el:.0f} s, {c.checks} state checks "
                           f"({c.checks / el:.0f}/s), {c.motions} motion checks")
+
+    def set_query(self, a0, a1) -> None:
+        """The query's start and goal, for the milestone samplers' query bias."""
+        self.query[:] = [np.asarray(a0, dtype=float), np.asarray(a1, dtype=float)]
 
     def ptc(self, seconds: float):
         """A timed termination condition, set at once if a callback raises.
@@ -198,12 +210,14 @@ class _Run:
     def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float):
         """(status string, exact, path (k, 6) or None, goal distance)."""
         pdef = ob.ProblemDefinition(self.si)
-        pdef.setStartAndGoalStates(make_state(self.space, a0), make_state(self.space, a1))
+        pdef.setStartAndGoalStates(self.chart.make_state(self.space, a0),
+                                   self.chart.make_state(self.space, a1))
         if self.first_solution:
             # optimizing planners stop once the objective is satisfied: any path satisfies it
             objective = ob.PathLengthOptimizationObjective(self.si)
             objective.setCostThreshold(ob.Cost(math.inf))
             pdef.setOptimizationObjective(objective)
+        self.set_query(a0, a1)
         planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
         planner.setup()
@@ -216,7 +230,7 @@ class _Run:
         path = pdef.getSolutionPath() if (exact or pdef.hasApproximateSolution()) else None
         if path is None or path.getStateCount() == 0:
             return text, False, None, math.inf, None
-        P = path_to_array(path)
+        P = self.chart.path_to_array(path)
         return text, exact, P, float(np.linalg.norm(P[-1] - a1)), path
 
     def simplify(self, path, seconds: float) -> np.ndarray:
@@ -234,7 +248,7 @@ class _Run:
             self.reraise()
             if not changed:
                 break
-        return path_to_array(path)
+        return self.chart.path_to_array(path)
 
 
 def densify(checker: Checker, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -262,7 +276,8 @@ def arclength(P: np.ndarray) -> tuple[np.ndarray, float]:
 def plan(problem: Problem, planner: str | None = None, time_limit: float | None = None,
          seed: int | None = None, simplify: bool = True, resolution: float | None = None,
          progress: Callable[[str], None] | None = None, simplify_time: float | None = None,
-         stride: int | None = None, first_solution: bool = False) -> PlanResult:
+         stride: int | None = None, first_solution: bool = False,
+         metric: str = "stable") -> PlanResult:
     """Plan a path for ``problem`` with an OMPL geometric planner (module docstring).
 
     Args:
@@ -278,6 +293,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         stride: the motion validator's first-batch stride (validity.DEFAULT_STRIDE).
         first_solution: stop optimizing planners (RRTstar, PRMstar, BITstar, ...) at their
             first exact solution instead of using the whole time limit to improve it.
+        metric: the planner's metric, "stable" (moments weighted by the stable set's spread,
+            :mod:`.metric`) or "chart" (the plain chart); outputs are in chart units either way.
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, and re-raises any exception
@@ -298,7 +315,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     res = default_resolution(problem.rod) if resolution is None else float(resolution)
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
-    run = _Run(problem, res, rng, progress, stride, first_solution, name)
+    run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
     result = PlanResult(solved=False, exact=False, status="", planner=name, seed=seed,
                         time_s=0.0, resolution=res, local_connection=problem.local_connection)
 

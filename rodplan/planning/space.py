@@ -1,8 +1,15 @@
 """The planning space: the chart A as a 6-D RealVectorStateSpace bounded by the sampling box.
 
-A state is a chart point a = (m1, m2, m3, f1, f2, f3) in the rod's own units; the box is
-|a1|, |a2|, |a3| <= moment_max and |a4|, |a5|, |a6| <= force_max (paper section 6.1). The
-distance is OMPL's Euclidean one, the paper's distance in A (section 6.2).
+A chart point is a = (m1, m2, m3, f1, f2, f3) in the rod's own units; the box is
+|a1|, |a2|, |a3| <= moment_max and |a4|, |a5|, |a6| <= force_max (paper section 6.1).
+
+OMPL plans in scaled coordinates y = w * a (:class:`Chart`, w > 0 per coordinate, from
+:mod:`.metric`); OMPL's Euclidean distance in y is the planner's metric (nearest neighbours,
+ranges, sampling near a state). A straight line in y is the same straight line in a, so which
+states and edges are valid does not change, and every state crossing the boundary between OMPL
+and rodplan goes through :meth:`Chart.to_array` / :meth:`Chart.set_state`: FREECONF, the motion
+checks (their resolution in a), the paths and every output are in the user's chart units.
+With w = 1 the distance is the paper's distance in A (section 6.2).
 """
 
 from __future__ import annotations
@@ -20,15 +27,8 @@ def box_half_widths(moment_max: float, force_max: float) -> np.ndarray:
 
 
 def make_space(moment_max: float, force_max: float) -> ob.RealVectorStateSpace:
-    """A 6-D RealVectorStateSpace with bounds [-h, h] per coordinate."""
-    h = box_half_widths(moment_max, force_max)
-    space = ob.RealVectorStateSpace(DIM)
-    bounds = ob.RealVectorBounds(DIM)
-    for i in range(DIM):
-        bounds.setLow(i, -float(h[i]))
-        bounds.setHigh(i, float(h[i]))
-    space.setBounds(bounds)
-    return space
+    """A 6-D RealVectorStateSpace with bounds [-h, h] per coordinate (the plain chart)."""
+    return Chart(moment_max, force_max).make_space()
 
 
 def to_array(state) -> np.ndarray:
@@ -52,3 +52,52 @@ def make_state(space, a) -> ob.State:
 def path_to_array(path) -> np.ndarray:
     """og.PathGeometric -> (k, 6) array of its states."""
     return np.array([to_array(path.getState(i)) for i in range(path.getStateCount())])
+
+
+class Chart:
+    """The planning coordinates y = w * a of the sampling box (module docstring).
+
+    Args:
+        moment_max, force_max: the box.
+        scale: (6,) w > 0, or None for w = 1 (plain chart).
+    """
+
+    def __init__(self, moment_max: float, force_max: float, scale=None):
+        self.half_widths = box_half_widths(moment_max, force_max)
+        w = np.ones(DIM) if scale is None else np.asarray(scale, dtype=float).reshape(DIM)
+        if not np.all(np.isfinite(w) & (w > 0)):
+            raise ValueError(f"chart scale must be 6 finite numbers > 0, got {scale!r}")
+        self.w = w
+
+    def make_space(self) -> ob.RealVectorStateSpace:
+        """The OMPL space: the box in y."""
+        h = self.w * self.half_widths
+        space = ob.RealVectorStateSpace(DIM)
+        bounds = ob.RealVectorBounds(DIM)
+        for i in range(DIM):
+            bounds.setLow(i, -float(h[i]))
+            bounds.setHigh(i, float(h[i]))
+        space.setBounds(bounds)
+        return space
+
+    def to_array(self, state) -> np.ndarray:
+        """OMPL state (y) -> (6,) chart point a."""
+        return to_array(state) / self.w
+
+    def set_state(self, state, a) -> None:
+        """Write the chart point ``a`` into an OMPL state (as y = w a)."""
+        set_state(state, np.asarray(a, dtype=float) * self.w)
+
+    def make_state(self, space, a) -> ob.State:
+        """A new ``ob.State`` of ``space`` holding the chart point ``a``."""
+        st = ob.State(space)
+        self.set_state(st, a)
+        return st
+
+    def path_to_array(self, path) -> np.ndarray:
+        """og.PathGeometric -> (k, 6) chart points of its states."""
+        return path_to_array(path) / self.w
+
+
+#: w = 1: OMPL states are chart points (the wrappers' default)
+PLAIN = Chart(1.0, 1.0)

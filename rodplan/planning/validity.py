@@ -53,7 +53,7 @@ from ..connect import A_RESOLUTION, a_line
 from ..connect import default_resolution as default_resolution
 from ..freeconf import FreeConf
 from ._ompl import ob
-from .space import set_state, to_array
+from .space import PLAIN, Chart
 
 #: the motion-check resolution of the paper's rod (module docstring)
 DEFAULT_RESOLUTION = A_RESOLUTION
@@ -71,6 +71,10 @@ DEFAULT_STRIDE = 4
 SAMPLE_BATCH = 128
 #: batches tried before ``sample`` gives up (OMPL's UniformValidStateSampler tries 100 states)
 SAMPLE_MAX_BATCHES = 50
+#: every QUERY_SHARE-th milestone of the lazy planners is drawn near a query state, within
+#: QUERY_REACH times the space's extent (ValidUniformStateSampler)
+QUERY_SHARE = 10
+QUERY_REACH = 0.05
 
 
 class Checker:
@@ -184,12 +188,13 @@ def _guarded(checker: Checker, fn, *args) -> bool:
 class StateValidity(ob.StateValidityChecker):
     """OMPL state validity checker: FREECONF of one state."""
 
-    def __init__(self, si, checker: Checker):
+    def __init__(self, si, checker: Checker, chart: Chart = PLAIN):
         super().__init__(si)
         self.checker = checker
+        self.chart = chart
 
     def _is_valid(self, state) -> bool:
-        return bool(self.checker.check(to_array(state)[None, :])[0])
+        return bool(self.checker.check(self.chart.to_array(state)[None, :])[0])
 
     def isValid(self, state):  # noqa: N802 - OMPL's name
         return _guarded(self.checker, self._is_valid, state)
@@ -198,16 +203,17 @@ class StateValidity(ob.StateValidityChecker):
 class StraightLineMotion(ob.MotionValidator):
     """OMPL motion validator: the straight line in the chart (A-connection), both overloads."""
 
-    def __init__(self, si, checker: Checker):
+    def __init__(self, si, checker: Checker, chart: Chart = PLAIN):
         super().__init__(si)
         self.checker = checker
+        self.chart = chart
 
     def _check(self, s1, s2, last_valid) -> bool:
-        a0, a1 = to_array(s1), to_array(s2)
+        a0, a1 = self.chart.to_array(s1), self.chart.to_array(s2)
         ok, t = self.checker.motion(a0, a1, need_first=last_valid is not None)
         if not ok and last_valid is not None:
             if last_valid.first is not None:
-                set_state(last_valid.first, a0 + t * (a1 - a0))
+                self.chart.set_state(last_valid.first, a0 + t * (a1 - a0))
             last_valid.second = t
         return ok
 
@@ -223,11 +229,14 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         checker: the problem's Checker.
         half_widths: (6,) the box.
         rng: numpy Generator (seeded by plan()).
+        chart: the planning coordinates (``sampleNear``'s distance is in them).
     """
 
-    def __init__(self, si, checker: Checker, half_widths: np.ndarray, rng: np.random.Generator):
+    def __init__(self, si, checker: Checker, half_widths: np.ndarray, rng: np.random.Generator,
+                 chart: Chart = PLAIN):
         super().__init__(si)
         self.checker = checker
+        self.chart = chart
         self.h = np.asarray(half_widths, dtype=float)
         self.rng = rng
         self.queue: deque[np.ndarray] = deque()
@@ -240,19 +249,20 @@ class BatchValidStateSampler(ob.ValidStateSampler):
             self.queue.extend(A[self.checker.check(A)])
         if not self.queue:
             return False
-        set_state(state, self.queue.popleft())
+        self.chart.set_state(state, self.queue.popleft())
         return True
 
     def _sample_near(self, state, near, distance) -> bool:
-        c = to_array(near)
-        lo = np.maximum(c - distance, -self.h)
-        hi = np.minimum(c + distance, self.h)
+        c = self.chart.to_array(near)
+        d = distance / self.chart.w  # the cube in y, in chart units
+        lo = np.maximum(c - d, -self.h)
+        hi = np.minimum(c + d, self.h)
         k = 4
         for _ in range(4):  # 4, 16, 64, 256 candidates
             A = self.rng.uniform(lo, hi, size=(k, 6))
             ok = self.checker.check(A)
             if np.any(ok):
-                set_state(state, A[int(np.argmax(ok))])
+                self.chart.set_state(state, A[int(np.argmax(ok))])
                 return True
             k *= 4
         return False
@@ -270,14 +280,32 @@ class ValidUniformStateSampler(ob.StateSampler):
 
     For the lazy roadmap planners (``registry.VALID_MILESTONES``), which take their milestones
     from the plain state sampler and check them only when a path through them is tried.
+
+    Query bias: every ``1 / QUERY_SHARE``-th sample is a valid state near one of the query's
+    states (``near``, chart points: the leg's start and goal, set by plan()), within a cube of
+    half width ``QUERY_REACH`` times the space's extent (in the planner's coordinates).
+    LazyPRM joins a new milestone to its few nearest milestones only, so a start or goal at
+    the fringe of the stable set, where milestones are sparse, is rarely anyone's nearest
+    neighbour: once its first edges fail their checks it stays alone, and the planner runs
+    to its time limit sampling milestones elsewhere (:mod:`.metric` has the measurements).
     """
 
     def __init__(self, space, valid: BatchValidStateSampler):
         super().__init__(space)
         self.valid = valid
         self.plain = space.allocDefaultStateSampler()
+        self.reach = QUERY_REACH * space.getMaximumExtent()
+        self.near: list[np.ndarray] = []
+        self._count = 0
+        self._work = ob.State(space)
 
     def sampleUniform(self, state):  # noqa: N802 - OMPL's name
+        self._count += 1
+        if self.near and self._count % QUERY_SHARE == 0:
+            a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
+            self.valid.chart.set_state(self._work, a)
+            if self.valid.sampleNear(state, self._work, self.reach):
+                return
         if not self.valid.sample(state):
             self.plain.sampleUniform(state)
 
