@@ -94,6 +94,9 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resolution", metavar="DA", type=_positive_float,
                    help="motion-check resolution in chart units (default: "
                         "rodplan.planning.validity.default_resolution)")
+    p.add_argument("--roadmap", metavar="DIR",
+                   help="plan on the roadmap stored in DIR by `rodplan roadmap build` (PRM or "
+                        "LazyPRM; default LazyPRM, which re-checks edges lazily)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.add_argument("--show", action="store_true",
                    help="also write the storyboard DIR/storyboard.png (as `rodplan show DIR`)")
@@ -116,9 +119,20 @@ def _plan_run(args: argparse.Namespace) -> int:
                  f"with --planner {args.planner}")
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.problem))[0])
     progress = _Progress(args.quiet)
+    roadmap = None
+    if args.roadmap is not None:
+        from .planning.roadmap import ROADMAP_PLANNERS, load
+
+        roadmap = load(args.roadmap, problem, args.resolution)
+        if args.planner is None and problem.planner not in ROADMAP_PLANNERS:
+            args.planner = "LazyPRM"
     result = plan(problem, planner=args.planner, time_limit=args.time, seed=args.seed,
-                  simplify=not args.no_simplify, resolution=args.resolution, progress=progress)
+                  simplify=not args.no_simplify, resolution=args.resolution, progress=progress,
+                  roadmap=roadmap)
     written = write_result(out, result, problem)
+    if roadmap is not None:
+        print(f"roadmap {args.roadmap}: {roadmap.side['milestones']} milestones, read in "
+              f"{result.load_s:.3f} s")
     if result.exact:
         print(f"solved exactly with {result.planner} in {result.time_s:.2f} s (seed "
               f"{result.seed}): {len(result.waypoints)} waypoints, {len(result.path)} states, "

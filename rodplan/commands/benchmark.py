@@ -22,7 +22,10 @@ FILES = ("benchmark.log", "summary.csv", "benchmark.png")
 
 
 def _args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("problem", metavar="PROBLEM.yaml", help="problem file (CONTRACT section 4)")
+    p.add_argument("problem", metavar="PROBLEM.yaml",
+                   help="problem file, or a directory of them (a class of "
+                        "scripts/make_planning_classes.py: one run per planner and problem, "
+                        "the table of success and median time, DIR/runs.csv)")
     p.add_argument("--planners", metavar="P1,P2,...", default=",".join(DEFAULT_PLANNERS),
                    help="OMPL geometric planners, comma-separated (default: %(default)s); the "
                         "file's planner.params apply to the file's planner.name")
@@ -74,6 +77,8 @@ def _run(args: argparse.Namespace) -> int:
 
     planners = parse_planners(args.planners)
     runs = parse_runs(args.runs)
+    if os.path.isdir(args.problem):
+        return _run_class(args, planners)
     problem = load_problem(args.problem)
     if len(problem.via):
         raise InvalidInputError(f"{args.problem}: via: benchmarks of problems with via points "
@@ -95,6 +100,35 @@ def _run(args: argparse.Namespace) -> int:
     print(benchmarks.summary_table(rows))
     print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
           f"{result.seed}); wrote {', '.join(written)}")
+    return EXIT_OK
+
+
+def _run_class(args: argparse.Namespace, planners: list[str]) -> int:
+    """A directory of problem files (a class of scripts/make_planning_classes.py): one run per
+    planner and problem, success within the time limit and median time per planner."""
+    import csv
+    import glob
+    import io
+
+    from .. import problem_classes as pc
+    from ..export import _write_text, write_atomically
+
+    paths = sorted(glob.glob(os.path.join(args.problem, "*.yaml")))
+    if not paths:
+        raise InvalidInputError(f"{args.problem}: no problem files (*.yaml) in the directory")
+    limit = args.time if args.time is not None else 10.0
+    progress = _Progress(args.quiet)
+    rows = list(pc.run_problems(paths, planners, limit, progress=progress))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    name = os.path.basename(os.path.normpath(args.problem))
+    out = args.out or os.path.join("out", f"{name}-benchmark")
+    written = write_atomically(out, {"runs.csv": _write_text(buf.getvalue())})
+    print(pc.table(pc.summarize(rows, limit)))
+    print(f"{len(paths)} problems x {len(planners)} planners, {limit:g} s each; wrote "
+          f"{', '.join(written)}")
     return EXIT_OK
 
 

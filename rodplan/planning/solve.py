@@ -41,7 +41,7 @@ from ..problem import RECHECK_RTOL, SEED_MAX, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
 from .metric import chart_scale
-from .registry import VALID_MILESTONES, make_planner
+from .registry import VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
     BatchValidStateSampler,
@@ -76,6 +76,7 @@ class PlanResult:
             the time they took [s], motion checks.
         goal_distance: distance in the chart from the path's end to the goal.
         local_connection: 'A' or 'B' (paper section 5.5), the motion validator used.
+        load_s: seconds spent reading a stored roadmap (and re-checking it for PRM).
     """
 
     solved: bool
@@ -102,6 +103,7 @@ class PlanResult:
     motions: int = 0
     goal_distance: float = math.inf
     local_connection: str = "A"
+    load_s: float = 0.0
 
     @property
     def checks_per_second(self) -> float:
@@ -144,6 +146,8 @@ class _Run:
         else:
             self.motion = StraightLineMotion(self.si, self.checker, self.chart)
         self.samplers = []
+        #: the stored roadmap's PlannerData the planner starts from (plan(roadmap=...))
+        self.roadmap_data = None
         #: chart points of the current query (start, goal): the lazy planners' query bias
         self.query: list[np.ndarray] = []
 
@@ -218,7 +222,13 @@ class _Run:
             objective.setCostThreshold(ob.Cost(math.inf))
             pdef.setOptimizationObjective(objective)
         self.set_query(a0, a1)
-        planner = make_planner(planner_name, self.si, params)
+        if self.roadmap_data is not None:
+            from .roadmap import roadmap_planner
+
+            planner = roadmap_planner(planner_name, self.roadmap_data)
+            set_params(planner, planner_name, dict(params))
+        else:
+            planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
         planner.setup()
         ptc = self.ptc(seconds)
@@ -277,7 +287,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
          seed: int | None = None, simplify: bool = True, resolution: float | None = None,
          progress: Callable[[str], None] | None = None, simplify_time: float | None = None,
          stride: int | None = None, first_solution: bool = False,
-         metric: str = "stable") -> PlanResult:
+         metric: str = "stable", roadmap=None) -> PlanResult:
     """Plan a path for ``problem`` with an OMPL geometric planner (module docstring).
 
     Args:
@@ -295,6 +305,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             first exact solution instead of using the whole time limit to improve it.
         metric: the planner's metric, "stable" (moments weighted by the stable set's spread,
             :mod:`.metric`) or "chart" (the plain chart); outputs are in chart units either way.
+        roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it
+            (and, for PRM, checking it again) is timed apart, in ``load_s``.
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, and re-raises any exception
@@ -316,8 +328,17 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
+    load_s = 0.0
+    if roadmap is not None:
+        from .roadmap import read_for
+
+        t0 = time.perf_counter()
+        run.roadmap_data = read_for(roadmap, name, run)
+        run.reraise()
+        load_s = time.perf_counter() - t0
     result = PlanResult(solved=False, exact=False, status="", planner=name, seed=seed,
-                        time_s=0.0, resolution=res, local_connection=problem.local_connection)
+                        time_s=0.0, resolution=res, local_connection=problem.local_connection,
+                        load_s=load_s)
 
     legs = [problem.start, *problem.goals]
     n_legs = len(legs) - 1

@@ -72,7 +72,7 @@ SAMPLE_BATCH = 128
 #: batches tried before ``sample`` gives up (OMPL's UniformValidStateSampler tries 100 states)
 SAMPLE_MAX_BATCHES = 50
 #: every QUERY_SHARE-th milestone of the lazy planners is drawn near a query state, within
-#: QUERY_REACH times the space's extent (ValidUniformStateSampler)
+#: QUERY_REACH times the space's extent (ValidUniformStateSampler; 0: no query bias)
 QUERY_SHARE = 10
 QUERY_REACH = 0.05
 
@@ -301,7 +301,7 @@ class ValidUniformStateSampler(ob.StateSampler):
 
     def sampleUniform(self, state):  # noqa: N802 - OMPL's name
         self._count += 1
-        if self.near and self._count % QUERY_SHARE == 0:
+        if self.near and QUERY_SHARE and self._count % QUERY_SHARE == 0:
             a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
             self.valid.chart.set_state(self._work, a)
             if self.valid.sampleNear(state, self._work, self.reach):

@@ -1,0 +1,73 @@
+"""``rodplan roadmap build PROBLEM.yaml [--milestones N] [--neighbors K] [--processes P]
+[--out DIR]``: a roadmap of the problem's rod, box and obstacles, built once and reused by
+``rodplan plan PROBLEM.yaml --roadmap DIR`` (:mod:`rodplan.planning.roadmap`).
+
+Writes, both or neither: ``DIR/roadmap.ompl`` (OMPL PlannerDataStorage) and
+``DIR/roadmap.json`` (what the roadmap is of, a hash of it, the counts and the build's
+figures). Exit status 0 when built, 1 on a failure while running, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..cli import EXIT_OK, _positive_float, _Progress, _seed, register
+from ..errors import InvalidInputError
+
+
+def _count(text: str, option: str, lowest: int) -> int:
+    try:
+        n = int(text)
+    except (TypeError, ValueError):
+        n = None
+    if n is None or n < lowest:
+        raise InvalidInputError(f"{option}: must be an integer >= {lowest}, got {text!r}")
+    return n
+
+
+def _args(p: argparse.ArgumentParser) -> None:
+    from ..planning.roadmap import DEFAULT_MILESTONES, DEFAULT_NEIGHBORS
+
+    sub = p.add_subparsers(dest="roadmap_command", metavar="ACTION", required=True)
+    b = sub.add_parser("build", help="build a roadmap and store it",
+                       description="build a roadmap of the problem's rod, box and obstacles")
+    b.add_argument("problem", metavar="PROBLEM.yaml", help="problem file")
+    b.add_argument("--milestones", metavar="N", default=str(DEFAULT_MILESTONES),
+                   help="valid milestones (default: %(default)s)")
+    b.add_argument("--neighbors", metavar="K", default=str(DEFAULT_NEIGHBORS),
+                   help="nearest neighbours each milestone is joined to (default: "
+                        "%(default)s)")
+    b.add_argument("--processes", metavar="P", default=str(os.cpu_count() or 1),
+                   help="worker processes (default: the number of CPUs, %(default)s)")
+    b.add_argument("--seed", metavar="N", type=_seed, default=0,
+                   help="random seed of the milestones (default: 0)")
+    b.add_argument("--resolution", metavar="DA", type=_positive_float,
+                   help="motion-check resolution in chart units (default: "
+                        "rodplan.planning.validity.default_resolution)")
+    b.add_argument("--out", metavar="DIR",
+                   help="output directory (default: out/<problem file name>-roadmap)")
+    b.add_argument("--quiet", action="store_true", help="no progress messages")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..planning.roadmap import FILE, SIDECAR, build
+    from ..problem import load_problem
+
+    milestones = _count(args.milestones, "--milestones", 2)
+    neighbors = _count(args.neighbors, "--neighbors", 1)
+    processes = _count(args.processes, "--processes", 1)
+    problem = load_problem(args.problem, check_states=False)
+    stem = os.path.splitext(os.path.basename(args.problem))[0]
+    out = args.out or os.path.join("out", f"{stem}-roadmap")
+    side = build(problem, out, milestones=milestones, neighbors=neighbors, processes=processes,
+                 seed=args.seed, resolution=args.resolution, progress=_Progress(args.quiet))
+    print(f"roadmap of {side['milestones']} milestones and {side['edges']} edges (of "
+          f"{side['candidate_edges']} tried, {side['points_checked']} points checked) in "
+          f"{side['build_s']:.1f} s with {processes} processes; {side['file_bytes']} bytes")
+    print(f"wrote {os.path.join(out, FILE)}, {os.path.join(out, SIDECAR)}")
+    return EXIT_OK
+
+
+register("roadmap", "build a roadmap once, to reuse with `rodplan plan --roadmap DIR`",
+         _args, _run)
