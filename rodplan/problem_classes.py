@@ -51,11 +51,19 @@ def class_name(c, pair: str, scene: str, radius: float, connection: str) -> str:
     return f"{_fmt_c(c)}-{pair}-{scene}-r{radius:g}-{connection}"
 
 
+#: classes after the product (appended, so the product's class indices stay): ``far40``, the
+#: recipe of issue 13, a pair more than FAR apart among the first 40 valid samples (such
+#: pairs tend to hold a sample at the fringe of the stable set)
+EXTRA = (((1.0, 0.7, 1.6), "far40", "free", 0.0, "A"),
+         ((1.0, 0.7, 1.6), "far40", "sphere", 0.02, "A"),
+         ((1.0, 1.0, 1.0), "far40", "free", 0.0, "A"))
+
+
 def all_classes() -> list[tuple[str, tuple]]:
     """(name, (c, pair, scene, radius, connection)) of every class, in a fixed order."""
     out = []
-    for c, pair, scene, r, conn in itertools.product(STIFFNESS, PAIRS, SCENES, RADII,
-                                                     CONNECTIONS):
+    for c, pair, scene, r, conn in [*itertools.product(STIFFNESS, PAIRS, SCENES, RADII,
+                                                       CONNECTIONS), *EXTRA]:
         out.append((class_name(c, pair, scene, r, conn), (c, pair, scene, r, conn)))
     return out
 
@@ -98,6 +106,14 @@ def _pair(rng, p: Problem, kind: str):
         E = p.rod.equilibria_at(p.rod.tip(a0), count=2, rng=rng)
         E = [e for e in E if np.linalg.norm(e - a0) > 1e-3 and np.all(np.abs(e) <= h)]
         return (a0, E[0]) if E else None
+    if kind == "far40":
+        S = S[:40]
+        D = np.linalg.norm(S[:, None] - S[None], axis=2)
+        ij = np.argwhere(np.triu(D > FAR, 1))
+        if not len(ij):
+            return None
+        i, j = ij[int(rng.integers(len(ij)))]
+        return S[i], S[j]
     d = np.linalg.norm(S[1:] - a0, axis=1)
     pick = np.flatnonzero(d <= NEAR if kind == "near" else d > FAR)
     return (a0, S[1 + pick[0]]) if len(pick) else None

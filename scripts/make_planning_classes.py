@@ -3,7 +3,7 @@
     python scripts/make_planning_classes.py --seed 0 --problems 20 --out bench/classes
     python scripts/make_planning_classes.py --classes 'c1,0.7,1.6-far-*' --problems 5
 
-``--classes`` takes comma-separated names or shell patterns (fnmatch; default: all 192
+``--classes`` takes comma-separated names or shell patterns (fnmatch; default: all 195
 classes). Each class is a directory ``OUT/<class>/`` of files ``pKK.yaml``; ``rodplan
 benchmark OUT/<class>`` runs one class. Problem k of a class depends only on the seed, the class
 and k.
@@ -39,7 +39,11 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     for name in select(args.classes):
         t0 = time.perf_counter()
-        write_class(name, args.seed, args.problems, args.out)
+        try:
+            write_class(name, args.seed, args.problems, args.out)
+        except RuntimeError as e:  # the problems before the one not found are written
+            print(f"{name}: FAILED: {e}", flush=True)
+            continue
         print(f"{name}: {args.problems} problems in {time.perf_counter() - t0:.1f} s", flush=True)
 
 
