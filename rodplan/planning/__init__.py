@@ -1,12 +1,15 @@
 """OMPL glue: the only package that imports ``ompl`` (through :mod:`._ompl`).
 
-- :mod:`.space`: the chart as a 6-D RealVectorStateSpace bounded by the sampling box.
+- :mod:`.space`: the chart as a 6-D RealVectorStateSpace bounded by the sampling box, in the
+  planner's coordinates y = w a (``Chart``).
+- :mod:`.metric`: w, moments weighted by the stable set's spread.
 - :mod:`.validity`: FREECONF as state validity checker, the straight line in A as motion
   validator, a batched valid-state sampler.
 - :mod:`.bconnection`: the straight line in B (paper section 5.5) as motion validator, and
   the dense B path of an edge.
 - :mod:`.registry`: every OMPL geometric planner by name, parameters via ``params()``.
 - :mod:`.solve`: ``plan(problem) -> PlanResult``.
+- :mod:`.roadmap`: roadmaps built once (PlannerData files) and PRM/LazyPRM queries on them.
 - :mod:`.benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
   ``ompl.tools.Benchmark`` (its log format).
 """

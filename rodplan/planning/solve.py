@@ -241,6 +241,11 @@ class _Run:
         if path is None or path.getStateCount() == 0:
             return text, False, None, math.inf, None
         P = self.chart.path_to_array(path)
+        # the path's ends are OMPL's copies of the start (and, if exact, goal) state: their
+        # chart points are a0 and a1 up to the rounding of y = w a and back
+        P[0] = a0
+        if exact:
+            P[-1] = a1
         return text, exact, P, float(np.linalg.norm(P[-1] - a1)), path
 
     def simplify(self, path, seconds: float) -> np.ndarray:
@@ -366,6 +371,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         run.phase = "simplifying"
         budget = simplify_time if simplify_time is not None else max(1.0, 0.5 * limit)
         simp = [run.simplify(path, budget / len(paths)) for path in paths]
+        for S, P in zip(simp, raw, strict=True):  # the same ends (solve_leg)
+            S[0], S[-1] = P[0], P[-1]
         run.phase = "planning"
         result.simplify_s = time.perf_counter() - t0
     result.checks, result.check_s = run.checker.checks, run.checker.seconds
