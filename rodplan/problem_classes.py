@@ -9,7 +9,7 @@ A class is named ``<stiffness>-<pair>-<scene>-r<radius>-<connection>``, e.g.
   bending axis, and one with c2 > c1 > c3); length 1, the paper's box |m| <= 2 pi, |f| <= 100.
 - pair: ``near`` (start and goal at most :data:`NEAR` apart in the chart), ``far`` (more than
   :data:`FAR` apart), ``pose`` (another stable equilibrium with the same gripper pose,
-  ``Rod.equilibria_at``).
+  ``Rod.equilibria_at``); ``far40`` (three extra classes, :data:`EXTRA`): issue 13's recipe.
 - scene: ``free``; ``sphere`` on the rod's shape halfway along the straight line (clear of
   the start and goal shapes); ``clutter``, 10 to 20 boxes in the rod's reach (the ball of radius
   L), none touching the start or goal shape; ``mesh``, a closed triangle mesh (an icosahedron
@@ -255,7 +255,8 @@ def run_problems(paths: list[str], planners: list[str], time_limit: float, progr
 
 def summarize(rows: list[dict], time_limit: float) -> list[dict]:
     """Per (class, planner): runs, success within ``time_limit``, median time of all runs (an
-    unsolved run counts as the limit, so the median is a real time while most runs succeed)."""
+    unsolved run counts as the limit, so the median is a real time while most runs succeed),
+    median state checks of the solved runs (the planner's work, whatever the machine's load)."""
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["class"], r["planner"]), []).append(r)
@@ -263,13 +264,16 @@ def summarize(rows: list[dict], time_limit: float) -> list[dict]:
     for (cls, name), rs in groups.items():
         ok = [r["solved"] and r["time_s"] <= time_limit for r in rs]
         t = [r["time_s"] if o else time_limit for r, o in zip(rs, ok, strict=True)]
+        checks = [int(r["checks"]) for r, o in zip(rs, ok, strict=True) if o]
         out.append({"class": cls, "planner": name, "runs": len(rs),
-                    "success": float(np.mean(ok)), "median_s": float(np.median(t))})
+                    "success": float(np.mean(ok)), "median_s": float(np.median(t)),
+                    "median_checks": float(np.median(checks)) if checks else float("nan")})
     return out
 
 
 def table(summary: list[dict]) -> str:
-    """A markdown table: one row per class, success and median time per planner."""
+    """A markdown table: one row per class; per planner success, median time and median state
+    checks (thousands) of the solved runs."""
     planners = list(dict.fromkeys(s["planner"] for s in summary))
     classes = list(dict.fromkeys(s["class"] for s in summary))
     by = {(s["class"], s["planner"]): s for s in summary}
@@ -279,7 +283,8 @@ def table(summary: list[dict]) -> str:
         cells = []
         for p in planners:
             s = by.get((c, p))
-            cells.append("" if s is None else f"{100 * s['success']:.0f} % / {s['median_s']:.2f} s")
+            cells.append("" if s is None else f"{100 * s['success']:.0f} % / {s['median_s']:.2f} s"
+                         f" / {s['median_checks'] / 1000:.1f}k")
         runs = max(by[(c, p)]["runs"] for p in planners if (c, p) in by)
         lines.append(f"| {c} | {runs} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
