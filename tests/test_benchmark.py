@@ -1,4 +1,4 @@
-"""``rodplan benchmark`` and rodplan.planning.benchmark: OMPL's benchmark log, read back by an
+"""``rodplan benchmark`` and rodplan.planning.ompl_benchmark: OMPL's benchmark log, read back by an
 independent reader of the format (tests/ompl_log_reader.py, the parsing rules of OMPL's
 ompl_benchmark_statistics.py), the summary against the log, the files and bad input."""
 
@@ -7,18 +7,18 @@ from __future__ import annotations
 import csv
 import os
 import statistics
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import yaml
+from conftest import rodplan_cli
 from ompl_log_reader import read_log
 
-from rodplan import benchmarks
+from rodplan import benchmark_stats
 from rodplan.cli import main
 from rodplan.freeconf import FreeConf
-from rodplan.planning.benchmark import benchmark, merge_logs
+from rodplan.planning.metric import chart_scale
+from rodplan.planning.ompl_benchmark import benchmark, merge_logs
 from rodplan.problem import load_problem
 
 CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
@@ -60,6 +60,11 @@ def test_log_loads_with_the_experiment(db, figure1):
 
 def test_runs_have_sane_values(db, figure1):
     straight = float(np.linalg.norm(figure1.goal - figure1.start))
+    # OMPL's own lengths are in the planner's coordinates y = w a (planning/metric.py), with
+    # w >= 1 in every coordinate: |dy| lies between |da| and max(w) |da|
+    w = chart_scale(figure1.rod, figure1.moment_max, figure1.force_max)
+    assert w.min() == 1.0
+    straight_y = float(np.linalg.norm((figure1.goal - figure1.start) * w))
     counts = _rows(db, "SELECT plannerid, count(*) FROM runs GROUP BY plannerid ORDER BY 1")
     assert [c for _, c in counts] == [RUNS] * len(PLANNERS)
     runs = _rows(db, "SELECT solved, status, time, state_checks, state_checks_per_second, "
@@ -76,12 +81,13 @@ def test_runs_have_sane_values(db, figure1):
             assert correct == 1
             # no path from start to goal is shorter than the straight line (OMPL prints 6 digits)
             assert length >= straight * (1 - 1e-12)
-            assert raw >= straight * (1 - 1e-5) and simple <= raw * (1 + 1e-5)
-            assert length == pytest.approx(simple, rel=1e-5)  # A: the vertices' distances
+            assert raw >= straight_y * (1 - 1e-5) and simple <= raw * (1 + 1e-5)
+            # A: the vertices' distances, in the chart (length) and in y (simple)
+            assert length * (1 - 1e-5) <= simple <= w.max() * length * (1 + 1e-5)
 
 
 def test_summary_agrees_with_the_log(result, db):
-    rows = benchmarks.summarize(result)
+    rows = benchmark_stats.summarize(result)
     assert [r["planner"] for r in rows] == PLANNERS
     for k, row in enumerate(rows, start=1):
         runs = _rows(db, "SELECT solved, time, path_length_in_A, state_checks FROM runs "
@@ -111,26 +117,22 @@ def test_merged_logs_read_as_one_experiment(result):
 
 def test_progress_on_stderr_for_runs_longer_than_a_second(tmp_path):
     """RRTstar optimises until its time limit, so this run lasts more than a second."""
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           "benchmark", FIGURE1, "--planners", "RRTstar", "--runs", "1", "--time", "1.3",
-           "--seed", "3", "--out", str(tmp_path / "bench")]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    res = rodplan_cli("benchmark", FIGURE1, "--planners", "RRTstar", "--runs", "1", "--time",
+                      "1.3", "--seed", "3", "--out", tmp_path / "bench")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "rodplan: benchmark: " in res.stderr
 
 
 def test_command_writes_the_log_summary_and_plot(tmp_path):
     out = tmp_path / "bench"
-    cmd = [sys.executable, "-c", "import sys; from rodplan.cli import main; sys.exit(main())",
-           "benchmark", FIGURE1, "--planners", "LazyPRM,RRTConnect", "--runs", "2",
-           "--time", "1", "--seed", "3", "--out", str(out)]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    res = rodplan_cli("benchmark", FIGURE1, "--planners", "LazyPRM,RRTConnect", "--runs", "2",
+                      "--time", "1", "--seed", "3", "--out", out)
     assert res.returncode == 0, res.stderr[-2000:]  # and no crash at exit
     assert sorted(os.listdir(out)) == ["benchmark.log", "benchmark.png", "summary.csv"]
     assert (out / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with open(out / "summary.csv") as fh:
         table = list(csv.DictReader(fh))
-    assert list(table[0]) == list(benchmarks.COLUMNS)
+    assert list(table[0]) == list(benchmark_stats.COLUMNS)
     assert [r["planner"] for r in table] == ["LazyPRM", "RRTConnect"]
     assert all(r["runs"] == "2" for r in table)
     db = read_log((out / "benchmark.log").read_text())
@@ -168,7 +170,7 @@ def test_bad_problem_exit_2_one_line(tmp_path, capsys):
     bad = _variant(tmp_path, rod={"stiffness": [1, -1, 1], "radius": 0.01})
     assert main(["benchmark", bad, "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err == "rodplan: rod.stiffness: must be three numbers > 0, got [1, -1, 1]\n"
+    assert err == "rodplan: rod.stiffness: must be three finite numbers > 0, got [1, -1, 1]\n"
     d = yaml.safe_load(open(FIGURE1))
     via = _variant(tmp_path, via=[d["start"]])
     assert main(["benchmark", via, "--out", str(out)]) == 2
@@ -197,3 +199,19 @@ def test_exception_in_callback_is_raised(figure1, monkeypatch):
     with pytest.raises(_Boom, match="inside a validity callback"):
         benchmark(figure1, ["PRM", "RRTConnect"], 3, time_limit=0.5, seed=1)
     assert len(seen) == 1  # later checks answer False at once; the next run is not started
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"seed": 2**32 - 1}, "`seed`: must be an integer in [0, 4294967294], got 4294967295"),
+    ({"seed": -1}, "`seed`: must be an integer in [0, 4294967294], got -1"),
+    ({"runs": 0}, "`runs`: must be an integer >= 1, got 0"),
+    ({"time_limit": 0.0}, "`time_limit`: must be a finite number > 0, got 0.0"),
+    ({"resolution": float("nan")}, "`resolution`: must be a finite number > 0, got nan"),
+])
+def test_benchmark_checks_its_arguments_before_running(figure1, kw, message):
+    from rodplan.errors import InvalidInputError
+
+    args = {"runs": 1, **kw}
+    with pytest.raises(InvalidInputError) as e:
+        benchmark(figure1, ["PRM"], args.pop("runs"), **args)
+    assert str(e.value) == message

@@ -4,7 +4,7 @@ reuse with a new obstacle, bad roadmap directories; the benchmark classes' seeds
 The paths are checked independently of the planner: every vertex and every point of every edge
 at the motion-check resolution is stable by ``Rod.equilibrium`` (Theorem 7 with the full count
 at the accurate tolerance) and clear of the obstacles by the brute-force distances of
-``rodplan.collision.reference`` on a finer centre line.
+``tests/collision_reference.py`` on a finer centre line.
 """
 
 from __future__ import annotations
@@ -15,11 +15,12 @@ import os
 import shutil
 import subprocess
 
+import collision_reference as reference
 import numpy as np
 import pytest
 import yaml
 
-from rodplan.collision import Obstacle, reference
+from rodplan.collision import Obstacle
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 FAR = os.path.join(ROOT, "configs", "far.yaml")

@@ -1,9 +1,9 @@
-"""``rodplan benchmark PROBLEM.yaml [--planners P1,P2,...] [--runs N] [--out DIR]`` (CONTRACT
-section 6): several planners on one problem, many runs each, with OMPL's Benchmark.
+"""``rodplan benchmark PROBLEM.yaml [--planners P1,P2,...] [--runs N] [--out DIR]``: several
+planners on one problem, many runs each, with OMPL's Benchmark.
 
 Writes, all or none: ``DIR/benchmark.log`` (OMPL's benchmark log: ``ompl_benchmark_statistics.py``
 and Planner Arena read it), ``DIR/summary.csv`` (per planner statistics,
-:mod:`rodplan.benchmarks`) and ``DIR/benchmark.png`` (time and success per planner). Exit
+:mod:`rodplan.benchmark_stats`) and ``DIR/benchmark.png`` (time and success per planner). Exit
 status 0 when the benchmark ran (whatever the planners solved), 1 on a failure while running, 2
 on bad input.
 """
@@ -13,42 +13,36 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..cli import EXIT_OK, _positive_float, _Progress, _seed, register
+from .. import checks
 from ..errors import InvalidInputError
+from . import common
+from .common import option
+
+HELP = "run several planners many times on a problem (OMPL's benchmark log)"
 
 DEFAULT_PLANNERS = ("PRM", "LazyPRM", "RRTConnect")
 DEFAULT_RUNS = 10
 FILES = ("benchmark.log", "summary.csv", "benchmark.png")
 
 
-def _args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("problem", metavar="PROBLEM.yaml",
-                   help="problem file, or a directory of them (a class of "
-                        "scripts/make_planning_classes.py: one run per planner and problem, "
-                        "the table of success and median time, DIR/runs.csv)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    common.add_problem_argument(p)
     p.add_argument("--planners", metavar="P1,P2,...", default=",".join(DEFAULT_PLANNERS),
                    help="OMPL geometric planners, comma-separated (default: %(default)s); the "
                         "file's planner.params apply to the file's planner.name")
     p.add_argument("--runs", metavar="N", default=str(DEFAULT_RUNS),
                    help="runs per planner (default: %(default)s)")
-    p.add_argument("--time", metavar="SECONDS", type=_positive_float,
-                   help="time limit per run (default: the file's planner.time_limit)")
-    p.add_argument("--seed", metavar="N", type=_seed,
-                   help="random seed of every planner's runs (default: the file's seed, else 0)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default: out/<problem file name>-benchmark)")
-    p.add_argument("--no-simplify", action="store_true",
-                   help="do not let OMPL simplify the solutions (never simplified with "
-                        "local_connection: B)")
-    p.add_argument("--resolution", metavar="DA", type=_positive_float,
-                   help="motion-check resolution in chart units (default: "
-                        "rodplan.planning.validity.default_resolution)")
-    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    common.add_planning_options(
+        p, time="time limit per run (default: the file's planner.time_limit)",
+        seed="random seed of every planner's runs (default: the file's seed, else 0)",
+        out="output directory (default: out/<problem file name>-benchmark)",
+        no_simplify="do not let OMPL simplify the solutions (never simplified with "
+                    "local_connection: B)")
 
 
 def parse_planners(text: str) -> list[str]:
     """``P1,P2,...`` -> names, checked (InvalidInputError naming --planners)."""
-    from ..planning.benchmark import check_planners
+    from ..planning.ompl_benchmark import check_planners
 
     names = [n.strip() for n in str(text).split(",")]
     if any(not n for n in names):
@@ -59,51 +53,41 @@ def parse_planners(text: str) -> list[str]:
         raise InvalidInputError(f"--planners: {e}") from None
 
 
-def parse_runs(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = None
-    if n is None or n < 1:
-        raise InvalidInputError(f"--runs: must be an integer >= 1, got {text!r}")
-    return n
-
-
-def _run(args: argparse.Namespace) -> int:
-    from .. import benchmarks
+def run(args: argparse.Namespace) -> int:
+    from .. import benchmark_stats
     from ..export import _write_text, write_atomically
-    from ..planning.benchmark import benchmark
-    from ..problem import load_problem
+    from ..planning.ompl_benchmark import benchmark
 
     planners = parse_planners(args.planners)
-    runs = parse_runs(args.runs)
+    runs = option(args.runs, "--runs", checks.integer, int, low=1)
+    time_limit = option(args.time, "--time", checks.time_limit)
+    seed = option(args.seed, "--seed", checks.seed, int)
+    resolution = option(args.resolution, "--resolution", checks.number)
     if os.path.isdir(args.problem):
-        return _run_class(args, planners)
-    problem = load_problem(args.problem)
-    if len(problem.via):
-        raise InvalidInputError(f"{args.problem}: via: benchmarks of problems with via points "
-                                "are not supported")
+        return run_class(args, planners, time_limit)
+    problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
-    progress = _Progress(args.quiet)
-    result = benchmark(problem, planners, runs, time_limit=args.time, seed=args.seed,
-                       simplify=not args.no_simplify, resolution=args.resolution,
+    progress = common.Progress(args.quiet)
+    result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
+                       simplify=not args.no_simplify, resolution=resolution,
                        progress=progress)
-    rows = benchmarks.summarize(result)
+    rows = benchmark_stats.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
     written = write_atomically(out, {
         "benchmark.log": _write_text(result.log),
-        "summary.csv": _write_text(benchmarks.summary_csv(rows)),
-        "benchmark.png": lambda path: benchmarks.plot(result, rows, path, title),
+        "summary.csv": _write_text(benchmark_stats.summary_csv(rows)),
+        "benchmark.png": lambda path: benchmark_stats.plot(result, rows, path, title),
     })
-    print(benchmarks.summary_table(rows))
+    print(benchmark_stats.summary_table(rows))
     print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
           f"{result.seed}); wrote {', '.join(written)}")
-    return EXIT_OK
+    return common.EXIT_OK
 
 
-def _run_class(args: argparse.Namespace, planners: list[str]) -> int:
+
+def run_class(args: argparse.Namespace, planners: list[str], time_limit: float | None) -> int:
     """A directory of problem files (a class of scripts/make_planning_classes.py): one run per
     planner and problem, success within the time limit and median time per planner."""
     import csv
@@ -116,9 +100,8 @@ def _run_class(args: argparse.Namespace, planners: list[str]) -> int:
     paths = sorted(glob.glob(os.path.join(args.problem, "*.yaml")))
     if not paths:
         raise InvalidInputError(f"{args.problem}: no problem files (*.yaml) in the directory")
-    limit = args.time if args.time is not None else 10.0
-    progress = _Progress(args.quiet)
-    rows = list(pc.run_problems(paths, planners, limit, progress=progress))
+    limit = time_limit if time_limit is not None else 10.0
+    rows = list(pc.run_problems(paths, planners, limit, progress=common.Progress(args.quiet)))
     buf = io.StringIO()
     w = csv.DictWriter(buf, list(rows[0]))
     w.writeheader()
@@ -129,8 +112,4 @@ def _run_class(args: argparse.Namespace, planners: list[str]) -> int:
     print(pc.table(pc.summarize(rows, limit)))
     print(f"{len(paths)} problems x {len(planners)} planners, {limit:g} s each; wrote "
           f"{', '.join(written)}")
-    return EXIT_OK
-
-
-register("benchmark", "run several planners many times on a problem (OMPL's benchmark log)",
-         _args, _run)
+    return common.EXIT_OK

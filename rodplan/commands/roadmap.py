@@ -12,27 +12,20 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..cli import EXIT_OK, _positive_float, _Progress, _seed, register
-from ..errors import InvalidInputError
+from .. import checks
+from . import common
+from .common import option
+
+HELP = "build a roadmap once, to reuse with `rodplan plan --roadmap DIR`"
 
 
-def _count(text: str, option: str, lowest: int) -> int:
-    try:
-        n = int(text)
-    except (TypeError, ValueError):
-        n = None
-    if n is None or n < lowest:
-        raise InvalidInputError(f"{option}: must be an integer >= {lowest}, got {text!r}")
-    return n
-
-
-def _args(p: argparse.ArgumentParser) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..planning.roadmap import DEFAULT_MILESTONES, DEFAULT_NEIGHBORS
 
     sub = p.add_subparsers(dest="roadmap_command", metavar="ACTION", required=True)
     b = sub.add_parser("build", help="build a roadmap and store it",
                        description="build a roadmap of the problem's rod, box and obstacles")
-    b.add_argument("problem", metavar="PROBLEM.yaml", help="problem file")
+    common.add_problem_argument(b)
     b.add_argument("--milestones", metavar="N", default=str(DEFAULT_MILESTONES),
                    help="valid milestones (default: %(default)s)")
     b.add_argument("--neighbors", metavar="K", default=str(DEFAULT_NEIGHBORS),
@@ -40,9 +33,9 @@ def _args(p: argparse.ArgumentParser) -> None:
                         "%(default)s)")
     b.add_argument("--processes", metavar="P", default=str(os.cpu_count() or 1),
                    help="worker processes (default: the number of CPUs, %(default)s)")
-    b.add_argument("--seed", metavar="N", type=_seed, default=0,
+    b.add_argument("--seed", metavar="N", default="0",
                    help="random seed of the milestones (default: 0)")
-    b.add_argument("--resolution", metavar="DA", type=_positive_float,
+    b.add_argument("--resolution", metavar="DA",
                    help="motion-check resolution in chart units (default: "
                         "rodplan.planning.validity.default_resolution)")
     b.add_argument("--out", metavar="DIR",
@@ -50,24 +43,21 @@ def _args(p: argparse.ArgumentParser) -> None:
     b.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    milestones = option(args.milestones, "--milestones", checks.integer, int, low=2)
+    neighbors = option(args.neighbors, "--neighbors", checks.integer, int, low=1)
+    processes = option(args.processes, "--processes", checks.integer, int, low=1)
+    seed = option(args.seed, "--seed", checks.seed, int)
+    resolution = option(args.resolution, "--resolution", checks.number)
     from ..planning.roadmap import FILE, SIDECAR, build
-    from ..problem import load_problem
 
-    milestones = _count(args.milestones, "--milestones", 2)
-    neighbors = _count(args.neighbors, "--neighbors", 1)
-    processes = _count(args.processes, "--processes", 1)
-    problem = load_problem(args.problem, check_states=False)
+    problem = common.load_problem(args.problem, args.quiet, check_states=False)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-roadmap")
     side = build(problem, out, milestones=milestones, neighbors=neighbors, processes=processes,
-                 seed=args.seed, resolution=args.resolution, progress=_Progress(args.quiet))
+                 seed=seed, resolution=resolution, progress=common.Progress(args.quiet))
     print(f"roadmap of {side['milestones']} milestones and {side['edges']} edges (of "
           f"{side['candidate_edges']} tried, {side['points_checked']} points checked) in "
           f"{side['build_s']:.1f} s with {processes} processes; {side['file_bytes']} bytes")
     print(f"wrote {os.path.join(out, FILE)}, {os.path.join(out, SIDECAR)}")
-    return EXIT_OK
-
-
-register("roadmap", "build a roadmap once, to reuse with `rodplan plan --roadmap DIR`",
-         _args, _run)
+    return common.EXIT_OK

@@ -10,7 +10,7 @@
 - :mod:`.registry`: every OMPL geometric planner by name, parameters via ``params()``.
 - :mod:`.solve`: ``plan(problem) -> PlanResult``.
 - :mod:`.roadmap`: roadmaps built once (PlannerData files) and PRM/LazyPRM queries on them.
-- :mod:`.benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
+- :mod:`.ompl_benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
   ``ompl.tools.Benchmark`` (its log format).
 """
 
