@@ -78,9 +78,9 @@ def test_every_subcommand_named_has_help(command):
 def test_the_command_table_shows_real_options():
     table = re.search(r"^## Commands\n(.*?)^## ", README, re.S | re.M).group(1)
     rows = re.findall(r"^\| `rodplan ([a-z]+)([^`]*)`", table, re.M)
-    assert len(rows) == 6
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command").choices
+    assert len(rows) == len(sub)  # one row per subcommand
     assert sorted(name for name, _ in rows) == sorted(sub)
     for name, syntax in rows:
         p = sub[name]
