@@ -284,7 +284,7 @@ def table(summary: list[dict]) -> str:
         for p in planners:
             s = by.get((c, p))
             cells.append("" if s is None else f"{100 * s['success']:.0f} % / {s['median_s']:.2f} s"
-                         f" / {s['median_checks'] / 1000:.1f}k")
+                         + (f" / {s['median_checks'] / 1000:.1f}k" if s["success"] else ""))
         runs = max(by[(c, p)]["runs"] for p in planners if (c, p) in by)
         lines.append(f"| {c} | {runs} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
