@@ -52,6 +52,12 @@ def run(args: argparse.Namespace) -> int:
         except InvalidInputError as e:
             raise InvalidInputError(f"--planner: {e}") from None
     problem = load_problem(args.problem, args.quiet)
+    if problem.execution is not None:
+        from ..timing import quasi_static_warning
+
+        warning = quasi_static_warning(problem.rod, problem.execution)
+        if warning:
+            say(warning)
     if args.planner is not None and args.planner != problem.planner and problem.planner_params:
         say(f"note: planner.params of the file are for {problem.planner}; not used with "
             f"--planner {args.planner}")

@@ -28,6 +28,10 @@ problem's FREECONF (OMPL's lazy collision checking); PRM gets a PlannerData of t
 edges that pass FREECONF again when the roadmap is loaded (all of them, in batches: slower to
 load, the query then runs on checked edges). Start and goal are added by the planner and
 joined to their nearest milestones; it keeps sampling if they do not connect.
+
+A build checks FREECONF only (the rod, its self-collision and the obstacles); a robot's
+checks of a problem (its joints, its own collisions) are made by the query, lazily (LazyPRM)
+or when the roadmap is read (PRM), with the planner's own motion check.
 """
 
 from __future__ import annotations
@@ -372,7 +376,9 @@ def checked_planner_data(pd, si, chart: Chart, space, checker: Checker):
     okv = checker.check(V, screen=False) if len(V) else np.zeros(0, bool)
     E, W = E[okv[E[:, 0]] & okv[E[:, 1]]], W[okv[E[:, 0]] & okv[E[:, 1]]]
     keep = np.ones(len(E), bool)
-    for i in range(0, len(E), EDGE_TASK):
+    if checker.extra is not None:  # a robot: its own motion check, edge by edge
+        keep = np.array([checker.motion(V[i], V[j], False)[0] for i, j in E.tolist()], bool)
+    for i in range(0, len(E) if checker.extra is None else 0, EDGE_TASK):
         seg = E[i:i + EDGE_TASK]
         _WORK["checker"] = checker
         keep[i:i + EDGE_TASK] = _check_edges((V[seg[:, 0]], V[seg[:, 1]]))[0]
