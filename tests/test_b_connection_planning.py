@@ -229,9 +229,13 @@ def test_benchmark_with_b_reports_the_length_of_alpha(hop):
     (run,) = r.runs
     assert run["solved BOOLEAN"] == "1" and not r.simplify
     assert "simplified solution length REAL" not in run  # no OMPL simplification with B
-    # alpha is a curve through the vertices: at least as long as their chords, OMPL's length
+    # alpha is a curve through the vertices: at least as long as their chords; OMPL's length
+    # of the chords is in y = w a (planning/metric.py), at most max(w) times their length in A
+    from rodplan.planning.metric import chart_scale
+
+    w = chart_scale(hop.rod, hop.moment_max, hop.force_max)
     chords = float(run["solution length REAL"])
-    assert float(run["path length in A REAL"]) >= chords * (1 - 1e-5)
+    assert float(run["path length in A REAL"]) >= chords / w.max() * (1 - 1e-5)
     assert float(run["path length in A REAL"]) >= np.linalg.norm(hop.goal - hop.start)
 
 

@@ -17,6 +17,7 @@ from ompl_log_reader import read_log
 from rodplan import benchmark_stats
 from rodplan.cli import main
 from rodplan.freeconf import FreeConf
+from rodplan.planning.metric import chart_scale
 from rodplan.planning.ompl_benchmark import benchmark, merge_logs
 from rodplan.problem import load_problem
 
@@ -59,6 +60,11 @@ def test_log_loads_with_the_experiment(db, figure1):
 
 def test_runs_have_sane_values(db, figure1):
     straight = float(np.linalg.norm(figure1.goal - figure1.start))
+    # OMPL's own lengths are in the planner's coordinates y = w a (planning/metric.py), with
+    # w >= 1 in every coordinate: |dy| lies between |da| and max(w) |da|
+    w = chart_scale(figure1.rod, figure1.moment_max, figure1.force_max)
+    assert w.min() == 1.0
+    straight_y = float(np.linalg.norm((figure1.goal - figure1.start) * w))
     counts = _rows(db, "SELECT plannerid, count(*) FROM runs GROUP BY plannerid ORDER BY 1")
     assert [c for _, c in counts] == [RUNS] * len(PLANNERS)
     runs = _rows(db, "SELECT solved, status, time, state_checks, state_checks_per_second, "
@@ -75,8 +81,9 @@ def test_runs_have_sane_values(db, figure1):
             assert correct == 1
             # no path from start to goal is shorter than the straight line (OMPL prints 6 digits)
             assert length >= straight * (1 - 1e-12)
-            assert raw >= straight * (1 - 1e-5) and simple <= raw * (1 + 1e-5)
-            assert length == pytest.approx(simple, rel=1e-5)  # A: the vertices' distances
+            assert raw >= straight_y * (1 - 1e-5) and simple <= raw * (1 + 1e-5)
+            # A: the vertices' distances, in the chart (length) and in y (simple)
+            assert length * (1 - 1e-5) <= simple <= w.max() * length * (1 + 1e-5)
 
 
 def test_summary_agrees_with_the_log(result, db):

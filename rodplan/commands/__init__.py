@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-COMMANDS = ("plan", "check", "planners", "show", "experiment", "benchmark")
+COMMANDS = ("plan", "check", "planners", "show", "experiment", "benchmark", "roadmap")
 
 
 def load() -> dict[str, ModuleType]:

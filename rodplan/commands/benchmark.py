@@ -66,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     time_limit = option(args.time, "--time", checks.time_limit)
     seed = option(args.seed, "--seed", checks.seed, int)
     resolution = option(args.resolution, "--resolution", checks.number)
+    if os.path.isdir(args.problem):
+        return run_class(args, planners, time_limit)
     problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
@@ -92,3 +94,31 @@ def run(args: argparse.Namespace) -> int:
           f"(seed {result.seed}{again}); wrote {', '.join(written)}")
     return common.EXIT_OK
 
+
+
+def run_class(args: argparse.Namespace, planners: list[str], time_limit: float | None) -> int:
+    """A directory of problem files (a class of scripts/make_planning_classes.py): one run per
+    planner and problem, success within the time limit and median time per planner."""
+    import csv
+    import glob
+    import io
+
+    from .. import problem_classes as pc
+    from ..export import _write_text, write_atomically
+
+    paths = sorted(glob.glob(os.path.join(args.problem, "*.yaml")))
+    if not paths:
+        raise InvalidInputError(f"{args.problem}: no problem files (*.yaml) in the directory")
+    limit = time_limit if time_limit is not None else 10.0
+    rows = list(pc.run_problems(paths, planners, limit, progress=common.Progress(args.quiet)))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    name = os.path.basename(os.path.normpath(args.problem))
+    out = args.out or os.path.join("out", f"{name}-benchmark")
+    written = write_atomically(out, {"runs.csv": _write_text(buf.getvalue())})
+    print(pc.table(pc.summarize(rows, limit)))
+    print(f"{len(paths)} problems x {len(planners)} planners, {limit:g} s each; wrote "
+          f"{', '.join(written)}")
+    return common.EXIT_OK

@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         seed="random seed (overrides seed)",
         out="output directory (default: out/<problem file name without .yaml>)",
         no_simplify="keep the planner's path as it is (no PathSimplifier)")
+    p.add_argument("--roadmap", metavar="DIR",
+                   help="plan on the roadmap stored in DIR by `rodplan roadmap build` (PRM or "
+                        "LazyPRM; default LazyPRM, which re-checks edges lazily)")
     p.add_argument("--show", action="store_true",
                    help="also write the storyboard DIR/storyboard.png (as `rodplan show DIR`)")
 
@@ -60,9 +63,20 @@ def run(args: argparse.Namespace) -> int:
             f"--planner {args.planner}")
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.problem))[0])
     progress = Progress(args.quiet)
-    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=seed,
-                  simplify=not args.no_simplify, resolution=resolution, progress=progress)
+    planner, roadmap = args.planner, None
+    if args.roadmap is not None:
+        from ..planning.roadmap import ROADMAP_PLANNERS, load
+
+        roadmap = load(args.roadmap, problem, resolution)
+        if planner is None and problem.planner not in ROADMAP_PLANNERS:
+            planner = "LazyPRM"
+    result = plan(problem, planner=planner, time_limit=time_limit, seed=seed,
+                  simplify=not args.no_simplify, resolution=resolution, progress=progress,
+                  roadmap=roadmap)
     written = write_result(out, result, problem)
+    if roadmap is not None:
+        print(f"roadmap {args.roadmap}: {roadmap.side['milestones']} milestones, read in "
+              f"{result.load_s:.3f} s")
     if result.exact:
         print(f"solved exactly with {result.planner} in {result.time_s:.2f} s (seed "
               f"{result.seed}): {len(result.waypoints)} waypoints, {len(result.path)} states, "

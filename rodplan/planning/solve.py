@@ -44,8 +44,9 @@ from ..gripper_refine import refine
 from ..problem import RECHECK_RTOL, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
-from .registry import VALID_MILESTONES, make_planner
-from .space import make_box_space, make_state, path_to_array
+from .metric import chart_scale
+from .registry import VALID_MILESTONES, make_planner, set_params
+from .space import Chart
 from .validity import (
     BatchValidStateSampler,
     Checker,
@@ -79,6 +80,7 @@ class PlanResult:
             the time they took [s], motion checks.
         goal_distance: distance in the chart from the path's end to the goal.
         local_connection: 'A' or 'B' (paper section 5.5), the motion validator used.
+        load_s: seconds spent reading a stored roadmap (and re-checking it for PRM).
         joints: (k, nq) the arm's joints at each state (with a robot; else empty).
     """
 
@@ -106,6 +108,7 @@ class PlanResult:
     motions: int = 0
     goal_distance: float = math.inf
     local_connection: str = "A"
+    load_s: float = 0.0
     joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
@@ -131,24 +134,33 @@ class _Run:
 
     def __init__(self, problem: Problem, resolution: float, rng: np.random.Generator,
                  progress: Callable[[str], None] | None, stride: int | None,
-                 first_solution: bool, planner_name: str):
+                 first_solution: bool, planner_name: str, metric: str = "stable"):
         self.problem = problem
         self.first_solution = first_solution
         self.progress = progress
         kw = {} if stride is None else {"stride": stride}
         self.checker = Checker(problem.freeconf, resolution, extra=problem.robot_check, **kw)
-        self.space = make_box_space(problem.half_widths)
+        # the planar rod's chart is planned in plain coordinates (metric.py is for 6-D charts)
+        scale = (chart_scale(problem.rod, problem.moment_max, problem.force_max, metric)
+                 if problem.dim == 6 else None)
+        self.chart = Chart(problem.moment_max, problem.force_max, scale,
+                           half_widths=problem.half_widths)
+        self.space = self.chart.make_space()
         self.si = ob.SpaceInformation(self.space)
-        self.validity = StateValidity(self.si, self.checker)
+        self.validity = StateValidity(self.si, self.checker, self.chart)
         self.local_connection = problem.local_connection
         if problem.local_connection == "B":
-            self.motion = BConnectionMotion(self.si, self.checker, problem.rod)
+            self.motion = BConnectionMotion(self.si, self.checker, problem.rod, self.chart)
         else:
-            self.motion = StraightLineMotion(self.si, self.checker)
+            self.motion = StraightLineMotion(self.si, self.checker, self.chart)
         self.samplers = []
+        #: the stored roadmap's PlannerData the planner starts from (plan(roadmap=...))
+        self.roadmap_data = None
+        #: chart points of the current query (start, goal): the lazy planners' query bias
+        self.query: list[np.ndarray] = []
 
         def alloc(si):
-            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng)
+            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart)
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
 
@@ -157,13 +169,15 @@ class _Run:
         self.si.setMotionValidator(self.motion)
         self.si.setValidStateSamplerAllocator(self._alloc)
         self.si.setStateValidityCheckingResolution(
-            min(1.0, resolution / self.space.getMaximumExtent())
+            # in y: a step of `resolution` in the chart is at least min(w) * resolution long
+            min(1.0, resolution * float(self.chart.w.min()) / self.space.getMaximumExtent())
         )
         self.si.setup()
         if planner_name in VALID_MILESTONES:  # after setup: its sanity checks sample 100 states
 
             def alloc_uniform(space):
                 s = ValidUniformStateSampler(space, alloc(self.si))
+                s.near = self.query
                 self.samplers.append(s)
                 return s
 
@@ -183,6 +197,10 @@ class _Run:
             c = self.checker
             self.progress(f"{self.phase}: {el:.0f} s, {c.checks} state checks "
                           f"({c.checks / el:.0f}/s), {c.motions} motion checks")
+
+    def set_query(self, a0, a1) -> None:
+        """The query's start and goal, for the milestone samplers' query bias."""
+        self.query[:] = [np.asarray(a0, dtype=float), np.asarray(a1, dtype=float)]
 
     def ptc(self, seconds: float):
         """A timed termination condition, set at once if a callback raises.
@@ -204,13 +222,21 @@ class _Run:
     def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float):
         """(status string, exact, path (k, 6) or None, goal distance)."""
         pdef = ob.ProblemDefinition(self.si)
-        pdef.setStartAndGoalStates(make_state(self.space, a0), make_state(self.space, a1))
+        pdef.setStartAndGoalStates(self.chart.make_state(self.space, a0),
+                                   self.chart.make_state(self.space, a1))
         if self.first_solution:
             # optimizing planners stop once the objective is satisfied: any path satisfies it
             objective = ob.PathLengthOptimizationObjective(self.si)
             objective.setCostThreshold(ob.Cost(math.inf))
             pdef.setOptimizationObjective(objective)
-        planner = make_planner(planner_name, self.si, params)
+        self.set_query(a0, a1)
+        if self.roadmap_data is not None:
+            from .roadmap import roadmap_planner
+
+            planner = roadmap_planner(planner_name, self.roadmap_data)
+            set_params(planner, planner_name, dict(params))
+        else:
+            planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds)
         try:
@@ -227,7 +253,12 @@ class _Run:
         path = pdef.getSolutionPath() if (exact or pdef.hasApproximateSolution()) else None
         if path is None or path.getStateCount() == 0:
             return text, False, None, math.inf, None
-        P = path_to_array(path)
+        P = self.chart.path_to_array(path)
+        # the path's ends are OMPL's copies of the start (and, if exact, goal) state: their
+        # chart points are a0 and a1 up to the rounding of y = w a and back
+        P[0] = a0
+        if exact:
+            P[-1] = a1
         return text, exact, P, float(np.linalg.norm(P[-1] - a1)), path
 
     def simplify(self, path, seconds: float) -> np.ndarray:
@@ -245,7 +276,7 @@ class _Run:
             self.reraise()
             if not changed:
                 break
-        return path_to_array(path)
+        return self.chart.path_to_array(path)
 
 
 def densify(checker: Checker, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -273,7 +304,8 @@ def arclength(P: np.ndarray) -> tuple[np.ndarray, float]:
 def plan(problem: Problem, planner: str | None = None, time_limit: float | None = None,
          seed: int | None = None, simplify: bool = True, resolution: float | None = None,
          progress: Callable[[str], None] | None = None, simplify_time: float | None = None,
-         stride: int | None = None, first_solution: bool = False) -> PlanResult:
+         stride: int | None = None, first_solution: bool = False,
+         metric: str = "stable", roadmap=None) -> PlanResult:
     """Plan a path for ``problem`` with an OMPL geometric planner (module docstring).
 
     Args:
@@ -289,6 +321,10 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         stride: the motion validator's first-batch stride (validity.DEFAULT_STRIDE).
         first_solution: stop optimizing planners (RRTstar, PRMstar, BITstar, ...) at their
             first exact solution instead of using the whole time limit to improve it.
+        metric: the planner's metric, "stable" (moments weighted by the stable set's spread,
+            :mod:`.metric`) or "chart" (the plain chart); outputs are in chart units either way.
+        roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it
+            (and, for PRM, checking it again) is timed apart, in ``load_s``.
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
@@ -308,9 +344,18 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
            else checks.number(resolution, "`resolution`"))
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
-    run = _Run(problem, res, rng, progress, stride, first_solution, name)
+    run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
+    load_s = 0.0
+    if roadmap is not None:
+        from .roadmap import read_for
+
+        t0 = time.perf_counter()
+        run.roadmap_data = read_for(roadmap, name, run)
+        run.reraise()
+        load_s = time.perf_counter() - t0
     result = PlanResult(solved=False, exact=False, status="", planner=name, seed=seed,
-                        time_s=0.0, resolution=res, local_connection=problem.local_connection)
+                        time_s=0.0, resolution=res, local_connection=problem.local_connection,
+                        load_s=load_s)
 
     legs = [problem.start, *problem.goals]
     n_legs = len(legs) - 1
@@ -338,6 +383,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         run.phase = "simplifying"
         budget = simplify_time if simplify_time is not None else max(1.0, 0.5 * limit)
         simp = [run.simplify(path, budget / len(paths)) for path in paths]
+        for S, P in zip(simp, raw, strict=True):  # the same ends (solve_leg)
+            S[0], S[-1] = P[0], P[-1]
         run.phase = "planning"
         result.simplify_s = time.perf_counter() - t0
     result.checks, result.check_s = run.checker.checks, run.checker.seconds
