@@ -94,8 +94,6 @@ class Checker:
     def __init__(self, freeconf: FreeConf, resolution: float, stride: int = DEFAULT_STRIDE,
                  extra=None):
         self.freeconf = freeconf
-        #: the chart's dimension (6; 3 for the planar rod)
-        self.dim = int(getattr(freeconf, "dim", 6))
         self.resolution = checks.number(resolution, "`resolution`")
         self.stride = max(1, int(stride))
         self.extra = extra
