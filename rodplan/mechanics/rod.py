@@ -287,11 +287,11 @@ class Rod:
         return stable, T, J
 
     def equilibria_at(self, tip, count: int = 8, rng=None) -> np.ndarray:
-        """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count.
-
-        Newton's method on tip(a) = b with J(1), from many starting points (CONTRACT section 6).
-        """
-        from .equilibria import equilibria_at
+        """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count,
+        sorted by elastic energy. Newton's method on tip(a) = b with J(1) from the map of the
+        tip map's fibres (:mod:`rodplan.tipmap`); with ``rng`` also from random starts. A tip
+        out of reach raises ``rodplan.tipmap.UnreachableError`` (an InvalidInputError)."""
+        from ..tipmap import equilibria_at
 
         return equilibria_at(self, tip, count=count, rng=rng)
 
