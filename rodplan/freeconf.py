@@ -5,12 +5,13 @@ nor any obstacle. The tests run cheapest first and stop at the first failure:
 
 1. the chart (a few flops),
 2. stability and the shape, in one integration pass (``Rod.shapes``),
-3. the collision checker on the centre line (``rodplan.collision.RodCollision``: obstacle
+3. with a strain limit (``rodplan.taskspace.StrainLimit``), the surface strain at the nodes,
+4. the collision checker on the centre line (``rodplan.collision.RodCollision``: obstacle
    pre-filter, self-collision, FCL narrow phase).
 
 The reason says which test failed, for diagnostics and ``rodplan check``:
-``outside the chart: ...``, ``unstable at t = ...``, ``self-collision between s = ... and
-s = ...``, ``hits obstacle k (type) at s = ...``.
+``outside the chart: ...``, ``unstable at t = ...``, ``bending strain ...``, ``self-collision
+between s = ... and s = ...``, ``hits obstacle k (type) at s = ...``.
 
 The number of nodes handed to the checker follows the curvature: |f| and
 h = 1/2 sum m_i^2 / c_i + f1 are conserved, which bounds the curvature along the rod by a alone
@@ -50,13 +51,19 @@ class FreeConf:
         n_nodes: the fewest nodes along the centre line handed to the collision checker; None
             takes the checker's ``n_nodes``. If the checker has ``nodes_for(kappa)``, more are
             used where the curvature bound of the points asks for them.
+        strain: a ``rodplan.taskspace.StrainLimit`` or None (then at least its STRAIN_NODES).
     """
 
-    def __init__(self, rod: Rod, collision=None, n_nodes: int | None = None):
+    def __init__(self, rod: Rod, collision=None, n_nodes: int | None = None, strain=None):
         self.rod = rod
         self.collision = collision
+        self.strain = strain
         if n_nodes is None:
             n_nodes = collision.n_nodes if collision is not None else 2
+        if strain is not None:  # rodplan.taskspace.StrainLimit: checked at the nodes
+            from .taskspace import STRAIN_NODES
+
+            n_nodes = max(n_nodes, STRAIN_NODES)
         self.n_nodes = int(n_nodes)
         self._c = tuple(float(x) for x in rod.stiffness)
 
@@ -95,6 +102,10 @@ class FreeConf:
             return FreeConfResult(
                 False, None, f"unstable at t = {t:.4g} (conjugate point, Theorem 7)"
             )
+        if self.strain is not None:
+            why = self.strain.explain(A[0], pos[0], self.rod.length)
+            if why is not None:
+                return FreeConfResult(False, tips[0], why)
         if self.collision is not None:
             why = self.collision.explain(pos[0])
             if why is not None:
@@ -110,6 +121,9 @@ class FreeConf:
         A = points_fast(A)  # the shape here, finiteness in the kernel call (named there)
         # the chart test, then the verdict (the cheapest tests first) run in one kernel call
         ok, _, tips, pos = self._shape(A, screen)
+        if self.strain is not None and ok.any():
+            idx = np.flatnonzero(ok)
+            ok[idx] = ~self.strain.exceeds(A[idx], pos[idx])
         if self.collision is not None and ok.any():
             idx = np.flatnonzero(ok)
             ok[idx] = ~self.collision.collides_batch(pos[idx])

@@ -41,14 +41,13 @@ RECHECK_RTOL = 1e-6
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
          "base_pose", "seed"),
-    "rod": ("stiffness", "radius", "length"),
+    "rod": ("stiffness", "material", "radius", "length"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
     "base_pose": ("position", "quaternion"),
 }
 _REQUIRED = {
-    "": ("rod", "sampling", "start", "goal"),
-    "rod": ("stiffness", "radius"),
+    "": ("rod", "start", "goal"),
     "sampling": ("moment_max", "force_max"),
 }
 
@@ -131,6 +130,7 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    strain_limit: object = None
 
     @cached_property
     def collision(self):
@@ -145,7 +145,7 @@ class Problem:
     @cached_property
     def freeconf(self) -> FreeConf:
         """FREECONF of this problem (stability, self-collision, obstacles)."""
-        return FreeConf(self.rod, self.collision)
+        return FreeConf(self.rod, self.collision, strain=self.strain_limit)
 
     @property
     def half_widths(self) -> np.ndarray:
@@ -232,17 +232,20 @@ def _check_state(p: Problem, key: str, a: np.ndarray) -> None:
 def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool = True) -> Problem:
     """A validated Problem from the problem file's mapping (CONTRACT section 4)."""
     top = _mapping(data, "")
-    rod_d = _mapping(top["rod"], "rod")
-    stiffness = _vector(rod_d["stiffness"], "rod.stiffness", 3)
-    if np.any(stiffness <= 0):
-        raise _fail("rod.stiffness", "must be three numbers > 0", rod_d["stiffness"])
-    radius = _number(rod_d["radius"], "rod.radius", strict=False)
-    length = _number(rod_d.get("length", 1.0), "rod.length")
+    from . import taskspace
+
+    stiffness, radius, length, strain_limit = taskspace.rod_from_spec(
+        _mapping(top["rod"], "rod"), _number, _vector)
     rod = Rod(stiffness, radius, length)
 
-    box = _mapping(top["sampling"], "sampling")
-    moment_max = _number(box["moment_max"], "sampling.moment_max")
-    force_max = _number(box["force_max"], "sampling.force_max")
+    if "sampling" in top:
+        box = _mapping(top["sampling"], "sampling")
+        moment_max = _number(box["moment_max"], "sampling.moment_max")
+        force_max = _number(box["force_max"], "sampling.force_max")
+    else:  # the paper's box in the rod's own units
+        from .tipmap import default_box
+
+        moment_max, force_max = default_box(rod)[[0, 3]].tolist()
 
     start = _vector(top["start"], "start", 6)
     goal = _vector(top["goal"], "goal", 6)
@@ -279,7 +282,7 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         rod=rod, moment_max=moment_max, force_max=force_max, start=start, goal=goal, via=via,
         planner=name, planner_params=dict(params), time_limit=time_limit,
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
-        seed=top.get("seed"),
+        seed=top.get("seed"), strain_limit=strain_limit,
     )
     return validate(problem, check_states=check_states)
 

@@ -86,9 +86,12 @@ class TipMap:
 
 
 def default_box(rod) -> np.ndarray:
-    """(6,) half widths of the paper's box, |m| <= 2 pi, |f| <= 100 for the unit rod of unit
-    stiffness, carried over to ``rod`` by the exact scalings (m, f) -> (k m, k f) for c -> k c
-    and (m, f) -> (m / L, f / L^2) for length L, with k = max(c)."""
+    """(6,) half widths of the paper's box |m| <= 2 pi, |f| <= 100 (unit rod, unit stiffness)
+    in the rod's own units: the maps c -> k c with a -> k a, and L -> lambda L with (m, f) ->
+    (m / lambda, f / lambda^2), are exact (the same shapes, scaled), so with k = max(c) the box
+    is moment_max = 2 pi k / L, force_max = 100 k / L^2 (exact for c = k (1, 1, 1); for other
+    ratios the largest, bending, stiffness sets the scale). Problems that leave ``sampling``
+    out sample this box."""
     from .mechanics.equilibria import default_box as _box
 
     return _box(rod)

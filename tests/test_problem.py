@@ -88,7 +88,7 @@ def test_unknown_keys(base, path, value, key):
     assert msg.startswith(key + ":") and "unknown key" in msg and "valid keys" in msg
 
 
-@pytest.mark.parametrize("path", ["rod", "sampling", "start", "goal", "rod.stiffness",
+@pytest.mark.parametrize("path", ["rod", "start", "goal", "rod.stiffness",
                                   "rod.radius", "sampling.moment_max", "sampling.force_max"])
 def test_missing_required(base, path):
     msg = _err(_without(base, path))
