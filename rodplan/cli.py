@@ -148,10 +148,12 @@ def _check_run(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem, check_states=False)
     all_ok = True
+    notes = {r.key: r.note for r in problem.resolved}  # gripper poses and wrenches
     for key, a in problem.points():
         ok, why = state_verdict(problem, a)
         all_ok &= ok
-        print(f"{key}: {'valid' if ok else 'invalid: ' + why}")
+        note = f" ({notes[key]})" if key in notes else ""
+        print(f"{key}: {'valid' if ok else 'invalid: ' + why}{note}")
     return EXIT_OK if all_ok else EXIT_NOT_SOLVED
 
 

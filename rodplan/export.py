@@ -126,6 +126,9 @@ def summary(result, problem=None) -> dict:
             "length": problem.rod.length,
             "obstacles": len(problem.obstacles),
         }
+        from .taskspace import summary_extras
+
+        d.update(summary_extras(problem, result))  # start_a, goal_a, goal_equilibrium
     return _jsonable(d)
 
 

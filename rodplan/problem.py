@@ -112,6 +112,10 @@ class Problem:
             rod following by continuation), paper section 5.5.
         obstacles: ``rodplan.collision.Obstacle`` objects in the world frame.
         base_pose: (4, 4) world <- base gripper.
+        strain_limit: a ``rodplan.taskspace.StrainLimit`` (``rod.material.yield_strain``) or
+            None.
+        resolved: ``rodplan.taskspace.Resolved`` for each start, via point or goal given as a
+            gripper pose or a wrench (what it was and the chart point it became).
         seed: None or an int in [0, SEED_MAX].
         source: the problem file, if loaded from one.
     """
@@ -131,6 +135,7 @@ class Problem:
     seed: int | None = None
     source: str | None = None
     strain_limit: object = None
+    resolved: tuple = ()
 
     @cached_property
     def collision(self):
@@ -247,12 +252,15 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
 
         moment_max, force_max = default_box(rod)[[0, 3]].tolist()
 
-    start = _vector(top["start"], "start", 6)
-    goal = _vector(top["goal"], "goal", 6)
     via_d = top.get("via") or []
     if not isinstance(via_d, list):
         raise _fail("via", "must be a list of chart points [[a1, ..., a6], ...]", via_d)
-    via = np.array([_vector(v, f"via[{i}]", 6) for i, v in enumerate(via_d)]).reshape(-1, 6)
+    # chart points, or a gripper pose / a wrench (rodplan.taskspace), resolved below
+    specs = [taskspace.parse_point(top["start"], "start", _vector),
+             *[taskspace.parse_point(v, f"via[{i}]", _vector) for i, v in enumerate(via_d)],
+             taskspace.parse_point(top["goal"], "goal", _vector)]
+    start = goal = np.zeros(6)
+    via = np.zeros((len(via_d), 6))
 
     planner_d = _mapping(top.get("planner") or {}, "planner")
     name = planner_d.get("name", DEFAULT_PLANNER)
@@ -284,6 +292,8 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
         seed=top.get("seed"), strain_limit=strain_limit,
     )
+    validate(problem, check_states=False)
+    problem = taskspace.resolve_points(problem, specs)
     return validate(problem, check_states=check_states)
 
 

@@ -165,3 +165,215 @@ def _three(v, name: str) -> np.ndarray:
     if x.shape != (3,) or not np.all(np.isfinite(x)):
         raise InvalidInputError(f"`{name}` must be three finite numbers, got {v!r}")
     return x
+
+
+# ---- starts, via points and goals as a user states them ----
+#: how an equilibrium is picked among those with a gripper pose
+POSE_CHOICES = ("any", "lowest_energy", "nearest")
+#: equilibria looked for at a gripper pose
+POSE_COUNT = 16
+
+
+@dataclass(frozen=True)
+class PointSpec:
+    """One start, via point or goal as the file states it (before it is resolved).
+
+    kind: 'chart' (value: a (6,)), 'wrench' (value: a (6,), already converted), 'gripper'
+    (value: the moving gripper's (4, 4) pose in the world; choice: one of POSE_CHOICES or an
+    index).
+    """
+
+    key: str
+    kind: str
+    value: np.ndarray
+    choice: str | int | None = None
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A start, via point or goal given by a gripper pose or a wrench, and what it became.
+
+    a: the chart point; note: one line for ``rodplan check``; for a gripper pose also tip
+    (4, 4, base frame), world (4, 4), choice, and every valid equilibrium with that pose
+    (``equilibria`` (k, 6), sorted by ``energies``).
+    """
+
+    key: str
+    kind: str
+    a: np.ndarray
+    note: str
+    choice: str | int | None = None
+    tip: np.ndarray | None = None
+    world: np.ndarray | None = None
+    equilibria: np.ndarray | None = None
+    energies: np.ndarray | None = None
+
+    @property
+    def is_region(self) -> bool:
+        """A goal region (``equilibrium: any``): the planner may end at any of them."""
+        return self.kind == "gripper" and self.choice == "any"
+
+
+def parse_point(value, key: str, vector) -> PointSpec:
+    """A PointSpec from a problem file's start / via entry / goal (``vector`` is problem.py's
+    checked reader of a list of numbers)."""
+    from .collision import pose_from_spec
+
+    if not isinstance(value, dict):
+        return PointSpec(key, "chart", vector(value, key, 6))
+    forms = [k for k in ("gripper", "wrench") if k in value]
+    allowed = {"gripper": ("gripper", "equilibrium"), "wrench": ("wrench",)}
+    if len(forms) != 1:
+        raise ProblemError(f"{key}: must be six numbers or a mapping with one of gripper or "
+                           f"wrench, got {_short(value)}")
+    form = forms[0]
+    for k in value:
+        if k not in allowed[form]:
+            raise ProblemError(f"{key}.{k}: unknown key {k!r}; valid keys of {key}: "
+                               f"{', '.join(allowed[form])}")
+    spec = value[form]
+    where = f"{key}.{form}"
+    if not isinstance(spec, dict):
+        raise ProblemError(f"{where}: must be a mapping, got {_short(spec)}")
+    if form == "gripper":
+        for k in spec:
+            if k not in ("position", "quaternion"):
+                raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
+                                   "position, quaternion")
+        pose = pose_from_spec(spec, where)
+        choice = value.get("equilibrium", "any")
+        ok = choice in POSE_CHOICES if isinstance(choice, str) else (
+            isinstance(choice, int) and not isinstance(choice, bool) and choice >= 0)
+        if not ok:
+            raise ProblemError(f"{key}.equilibrium: must be any, lowest_energy, nearest or an "
+                               f"index >= 0 into `rodplan equilibria`'s list, got {choice!r}")
+        if key == "start" and choice in ("any", "nearest"):
+            raise ProblemError(f"start.equilibrium: a gripper pose alone is ambiguous as a "
+                               f"start (several equilibria share it): give lowest_energy or an "
+                               f"index, got {choice!r}")
+        return PointSpec(key, "gripper", pose, choice)
+    for k in spec:
+        if k not in ("torque", "force", "sensor_pose"):
+            raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
+                               "torque, force, sensor_pose")
+    for k in ("torque", "force"):
+        if k not in spec:
+            raise ProblemError(f"{where}.{k}: missing (required)")
+    m_s = vector(spec["torque"], f"{where}.torque", 3)
+    f_s = vector(spec["force"], f"{where}.force", 3)
+    sensor = None
+    if spec.get("sensor_pose") is not None:
+        sp = spec["sensor_pose"]
+        if not isinstance(sp, dict):
+            raise ProblemError(f"{where}.sensor_pose: must be a mapping with position and "
+                               f"quaternion, got {_short(sp)}")
+        sensor = pose_from_spec(sp, f"{where}.sensor_pose", position_required=False)
+    return PointSpec(key, "wrench", wrench_to_chart(m_s, f_s, sensor))
+
+
+def _short(v, limit: int = 80) -> str:
+    text = repr(v)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def pose_equilibria(problem, world: np.ndarray, count: int = POSE_COUNT,
+                    key: str = "--gripper") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(tip (4, 4) in the base frame, equilibria (k, 6), energies (k,)): every valid state
+    (inside the box, stable, collision-free, within the strain limit) found with the moving
+    gripper at ``world`` (world frame), lowest energy first; the list `rodplan equilibria`
+    prints. Raises ProblemError naming ``key`` if the pose is out of reach."""
+    from .problem import state_verdict
+    from .tipmap import UnreachableError, equilibria_at
+
+    tip = np.linalg.inv(problem.base_pose) @ world
+    tip[3] = (0.0, 0.0, 0.0, 1.0)
+    try:
+        E = equilibria_at(problem.rod, tip, count=count, box=problem.half_widths)
+    except UnreachableError as e:
+        raise ProblemError(f"{key}: unreachable pose: {e}") from None
+    keep = [a for a in E if state_verdict(problem, a)[0]]
+    E = np.array(keep).reshape(-1, 6)
+    energies = np.array([problem.rod.equilibrium(a, n=2).energy for a in E])
+    return tip, E, energies
+
+
+def resolve_points(problem, specs: list[PointSpec]):
+    """The problem with its start, via points and goal set from ``specs`` (start first, then
+    via points and the goal in order) and ``resolved`` listing the forms that were not chart
+    points. ProblemError (naming the key) for an unreachable pose, or one with no valid
+    equilibrium found, or an index past the list."""
+    import dataclasses
+
+    points, resolved = {}, []
+    for spec in specs:
+        if spec.kind == "chart":
+            points[spec.key] = spec.value
+            continue
+        if spec.kind == "wrench":
+            a = spec.value
+            points[spec.key] = a
+            resolved.append(Resolved(spec.key, "wrench", a, f"from the wrench: a = "
+                                     f"{_fmt(a)}"))
+            continue
+        where = f"{spec.key}.gripper"
+        tip, E, energies = pose_equilibria(problem, spec.value, key=where)
+        if len(E) == 0:
+            raise ProblemError(f"{where}: no stable, collision-free equilibrium inside the "
+                               f"sampling box found with the gripper at "
+                               f"{_fmt(spec.value[:3, 3])}")
+        c = spec.choice
+        if c == "lowest_energy":
+            i = 0
+        elif c in ("nearest", "any"):
+            i = int(np.argmin(np.linalg.norm(E - points["start"], axis=1)))
+        else:
+            if c >= len(E):
+                raise ProblemError(f"{spec.key}.equilibrium: index {c} past the {len(E)} "
+                                   f"equilibria found with that gripper pose")
+            i = c
+        a = E[i]
+        points[spec.key] = a
+        how = ("a goal region" if c == "any" else f"equilibrium {c}" if isinstance(c, int)
+               else c.replace("_", " "))
+        note = (f"from the gripper pose: {len(E)} valid equilibria ({how}); "
+                + (f"nearest to the start: [{i}] " if c == "any" else f"[{i}] ")
+                + f"a = {_fmt(a)}, energy {energies[i]:.6g}")
+        resolved.append(Resolved(spec.key, "gripper", a, note, c, tip, spec.value, E, energies))
+    via = np.array([points[s.key] for s in specs if s.key.startswith("via[")]).reshape(-1, 6)
+    return dataclasses.replace(problem, start=points["start"], goal=points["goal"], via=via,
+                               resolved=tuple(resolved))
+
+
+def _fmt(a) -> str:
+    return "[" + ", ".join(f"{x:.6g}" for x in np.asarray(a, dtype=float)) + "]"
+
+
+def goal_regions(problem) -> list:
+    """For each of problem.goals (the via points, then the goal): the Resolved goal region
+    (``equilibrium: any``) that leg ends in, or None (a single chart point)."""
+    by_key = {r.key: r for r in getattr(problem, "resolved", ()) if r.is_region}
+    keys = [f"via[{i}]" for i in range(len(problem.via))] + ["goal"]
+    return [by_key.get(k) for k in keys]
+
+
+def summary_extras(problem, result) -> dict:
+    """summary.json's start_a and goal_a (the path's first and last states) and, for a goal
+    given by a gripper pose, goal_equilibrium {a, energy, tip_error, index} of the state
+    reached (tip error: |log(b^-1 tip(a))| by Rod.tip, rotation [rad] and position together)."""
+    from .tipmap import body_residual
+
+    if len(result.path) == 0:
+        return {}
+    out = {"start_a": result.path[0].tolist(), "goal_a": result.path[-1].tolist()}
+    goal = next((r for r in getattr(problem, "resolved", ()) if r.key == "goal"
+                 and r.kind == "gripper"), None)
+    if goal is not None:
+        a = result.path[-1]
+        err = float(np.linalg.norm(body_residual(goal.tip, problem.rod.tip(a)[None])[0]))
+        d = np.linalg.norm(goal.equilibria - a, axis=1)
+        out["goal_equilibrium"] = {
+            "a": a.tolist(), "energy": float(problem.rod.equilibrium(a, n=2).energy),
+            "tip_error": err, "index": int(np.argmin(d)) if d.min() <= 1e-9 * max(
+                1.0, float(np.linalg.norm(a))) else None,
+        }
+    return out

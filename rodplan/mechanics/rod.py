@@ -295,6 +295,15 @@ class Rod:
 
         return equilibria_at(self, tip, count=count, rng=rng)
 
+    def from_wrench(self, torque, force, sensor_pose=None) -> np.ndarray:
+        """The chart point a (6,) from what a force/torque sensor at the base gripper reads:
+        the moment (about the sensor's origin) and force the rod exerts on the gripper, in the
+        sensor's frame, the sensor at ``sensor_pose`` (4, 4) in the base frame (None: the base
+        frame): a = (R m_S + p x (R f_S), R f_S) (``rodplan.taskspace.wrench_to_chart``)."""
+        from ..taskspace import wrench_to_chart
+
+        return wrench_to_chart(torque, force, sensor_pose)
+
     def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
 

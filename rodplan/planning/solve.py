@@ -38,8 +38,10 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..problem import RECHECK_RTOL, SEED_MAX, Problem
+from ..taskspace import goal_regions
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
+from .goal import PoseGoalRegion
 from .registry import VALID_MILESTONES, make_planner
 from .space import make_space, make_state, path_to_array
 from .validity import (
@@ -140,6 +142,7 @@ class _Run:
         else:
             self.motion = StraightLineMotion(self.si, self.checker)
         self.samplers = []
+        self._goals = []
 
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng)
@@ -195,10 +198,19 @@ class _Run:
         if self.checker.error is not None:
             raise self.checker.error
 
-    def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float):
-        """(status string, exact, path (k, 6) or None, goal distance)."""
+    def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float,
+                  region=None):
+        """(status string, exact, path (k, 6) or None, goal distance). With ``region`` (a
+        ``rodplan.taskspace.Resolved`` gripper pose) the goal is its PoseGoalRegion, and the
+        goal distance is the pose distance of the path's end."""
         pdef = ob.ProblemDefinition(self.si)
-        pdef.setStartAndGoalStates(make_state(self.space, a0), make_state(self.space, a1))
+        if region is None:
+            pdef.setStartAndGoalStates(make_state(self.space, a0), make_state(self.space, a1))
+        else:
+            pdef.addStartState(make_state(self.space, a0))
+            goal = PoseGoalRegion(self.si, self.problem.rod, region.tip, region.equilibria)
+            self._goals.append(goal)  # OMPL holds it; keep the Python side alive too
+            pdef.setGoal(goal)
         if self.first_solution:
             # optimizing planners stop once the objective is satisfied: any path satisfies it
             objective = ob.PathLengthOptimizationObjective(self.si)
@@ -217,6 +229,9 @@ class _Run:
         if path is None or path.getStateCount() == 0:
             return text, False, None, math.inf, None
         P = path_to_array(path)
+        if region is not None:
+            return text, exact, P, pdef.getGoal().distanceGoal(path.getState(
+                path.getStateCount() - 1)), path
         return text, exact, P, float(np.linalg.norm(P[-1] - a1)), path
 
     def simplify(self, path, seconds: float) -> np.ndarray:
@@ -303,6 +318,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
                         time_s=0.0, resolution=res, local_connection=problem.local_connection)
 
     legs = [problem.start, *problem.goals]
+    regions = goal_regions(problem)  # a leg ending at a gripper pose: any of its equilibria
     n_legs = len(legs) - 1
     raw, simp, paths = [], [], []
     exact_legs = 0
@@ -310,7 +326,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         left = limit - result.time_s
         t0 = time.perf_counter()
         status, exact, P, gdist, path = run.solve_leg(
-            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3))
+            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3), regions[k])
+        if P is not None and regions[k] is not None:
+            legs[k + 1] = P[-1]  # the equilibrium reached; the next leg starts there
         result.time_s += time.perf_counter() - t0
         result.status, result.goal_distance = status, gdist
         if P is None:
