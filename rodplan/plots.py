@@ -374,3 +374,37 @@ def open_window(png: str) -> None:
     fig = plt.figure(figsize=(img.shape[1] / 100, img.shape[0] / 100))
     fig.figimage(img)
     plt.show()
+
+
+def equilibria_figure(problem, world: np.ndarray, E: np.ndarray, energies: np.ndarray,
+                      path: str, title: str = "") -> str:
+    """The equilibria E (k, 6) with one gripper pose ``world`` side by side (the paper's
+    Fig. 3), in the world frame with the obstacles; written to ``path`` (PNG), whole or not."""
+    plt = _mpl()
+    rod, B = problem.rod, problem.base_pose
+    P = [rod.equilibrium(a, n=101).positions @ B[:3, :3].T + B[:3, 3] for a in E]
+    k = len(E)
+    grip = np.tile(np.concatenate([world[:3, 3], [0.0, 0.0, 0.0, 1.0]]), (k, 1))
+    out = PlanOutput(out_dir="", s=np.zeros(k), waypoint=np.ones(k, bool), a=E, gripper=grip,
+                     positions=np.array(P), summary={}, obstacles=list(problem.obstacles),
+                     base_pose=B, radius=rod.radius)
+    centre, half = _scene_limits(out)
+    cols = min(k, 4)
+    rows = (k + cols - 1) // cols
+    fig = plt.figure(figsize=(3.2 * cols, 3.2 * rows))
+    for i in range(k):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+        _setup_axes(ax, centre, half)
+        _draw_obstacles(ax, out)
+        _draw_rod(ax, P[i], rod.radius, half, _view_dir(ax))
+        _draw_frame(ax, B, 0.15 * half)
+        _draw_frame(ax, world, 0.15 * half)
+        ax.text(*B[:3, 3], " base", fontsize=7)
+        ax.text(*world[:3, 3], " gripper", fontsize=7)
+        ax.set_title(f"[{i}] energy {energies[i]:.4g}", fontsize=9)
+    fig.suptitle(f"{title}: {k} stable equilibria with the gripper at "
+                 f"({', '.join(f'{x:.3g}' for x in world[:3, 3])})", fontsize=10)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.88, wspace=0.0, hspace=0.15)
+    _save(fig, path)
+    plt.close(fig)
+    return path
