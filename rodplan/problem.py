@@ -256,9 +256,10 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     if not isinstance(via_d, list):
         raise _fail("via", "must be a list of chart points [[a1, ..., a6], ...]", via_d)
     # chart points, or a gripper pose / a wrench (rodplan.taskspace), resolved below
-    specs = [taskspace.parse_point(top["start"], "start", _vector),
-             *[taskspace.parse_point(v, f"via[{i}]", _vector) for i, v in enumerate(via_d)],
-             taskspace.parse_point(top["goal"], "goal", _vector)]
+    specs = [taskspace.parse_point(top["start"], "start", _vector, base_dir),
+             *[taskspace.parse_point(v, f"via[{i}]", _vector, base_dir)
+               for i, v in enumerate(via_d)],
+             taskspace.parse_point(top["goal"], "goal", _vector, base_dir)]
     start = goal = np.zeros(6)
     via = np.zeros((len(via_d), 6))
 

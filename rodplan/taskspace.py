@@ -214,18 +214,18 @@ class Resolved:
         return self.kind == "gripper" and self.choice == "any"
 
 
-def parse_point(value, key: str, vector) -> PointSpec:
+def parse_point(value, key: str, vector, base_dir: str | None = None) -> PointSpec:
     """A PointSpec from a problem file's start / via entry / goal (``vector`` is problem.py's
     checked reader of a list of numbers)."""
     from .collision import pose_from_spec
 
     if not isinstance(value, dict):
         return PointSpec(key, "chart", vector(value, key, 6))
-    forms = [k for k in ("gripper", "wrench") if k in value]
-    allowed = {"gripper": ("gripper", "equilibrium"), "wrench": ("wrench",)}
+    forms = [k for k in ("gripper", "wrench", "shape") if k in value]
+    allowed = {"gripper": ("gripper", "equilibrium"), "wrench": ("wrench",), "shape": ("shape",)}
     if len(forms) != 1:
-        raise ProblemError(f"{key}: must be six numbers or a mapping with one of gripper or "
-                           f"wrench, got {_short(value)}")
+        raise ProblemError(f"{key}: must be six numbers or a mapping with one of gripper, "
+                           f"wrench or shape, got {_short(value)}")
     form = forms[0]
     for k in value:
         if k not in allowed[form]:
@@ -235,6 +235,8 @@ def parse_point(value, key: str, vector) -> PointSpec:
     where = f"{key}.{form}"
     if not isinstance(spec, dict):
         raise ProblemError(f"{where}: must be a mapping, got {_short(spec)}")
+    if form == "shape":
+        return _shape_spec(spec, key, where, base_dir)
     if form == "gripper":
         for k in spec:
             if k not in ("position", "quaternion"):
@@ -269,6 +271,57 @@ def parse_point(value, key: str, vector) -> PointSpec:
                                f"quaternion, got {_short(sp)}")
         sensor = pose_from_spec(sp, f"{where}.sensor_pose", position_required=False)
     return PointSpec(key, "wrench", wrench_to_chart(m_s, f_s, sensor))
+
+
+def _shape_spec(spec: dict, key: str, where: str, base_dir: str | None) -> PointSpec:
+    """shape: {points: [[x, y, z], ...]} or {file: points.csv}, optional max_rms."""
+    import os
+
+    for k in spec:
+        if k not in ("points", "file", "max_rms"):
+            raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
+                               "points, file, max_rms")
+    if ("points" in spec) == ("file" in spec):
+        raise ProblemError(f"{where}.points: give either points or file")
+    if "file" in spec:
+        name = spec["file"]
+        if not isinstance(name, str):
+            raise ProblemError(f"{where}.file: must be a file name, got {_short(name)}")
+        path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+        try:
+            with open(path, encoding="utf-8") as fh:
+                lines = [ln.strip() for ln in fh if ln.strip() and not ln.startswith("#")]
+        except OSError as e:
+            raise ProblemError(f"{where}.file: cannot read {name!r} ({e.strerror})") from None
+        rows = []
+        for i, ln in enumerate(lines):
+            try:
+                rows.append([float(x) for x in ln.replace(",", " ").split()])
+            except ValueError:
+                if i == 0:  # a header
+                    continue
+                raise ProblemError(f"{where}.file: line {i + 1} of {name!r} is not three "
+                                   f"numbers: {_short(ln)}") from None
+        pts = rows
+    else:
+        pts = spec["points"]
+    try:
+        P = np.asarray(pts, dtype=float)
+    except (TypeError, ValueError):
+        P = np.zeros((0, 0))
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise ProblemError(f"{where}.points: must be a list of [x, y, z] points, got "
+                           f"{_short(pts)}")
+    if len(P) < 3:
+        raise ProblemError(f"{where}.points: needs at least 3 points, got {len(P)}")
+    max_rms = None
+    if "max_rms" in spec:
+        v = spec["max_rms"]
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and v > 0):
+            raise ProblemError(f"{where}.max_rms: must be a finite number > 0, got {v!r}")
+        max_rms = float(v)
+    return PointSpec(key, "shape", P, max_rms)
 
 
 def _short(v, limit: int = 80) -> str:
@@ -308,6 +361,17 @@ def resolve_points(problem, specs: list[PointSpec]):
     for spec in specs:
         if spec.kind == "chart":
             points[spec.key] = spec.value
+            continue
+        if spec.kind == "shape":
+            from .shapefit import fit_shape
+
+            B = problem.base_pose
+            P = (spec.value - B[:3, 3]) @ B[:3, :3]  # world -> base frame
+            fit = fit_shape(problem.rod, P, max_rms=spec.choice, box=problem.half_widths,
+                            key=f"{spec.key}.shape")
+            points[spec.key] = fit.a
+            resolved.append(Resolved(spec.key, "shape", fit.a, f"from the shape: a = "
+                                     f"{_fmt(fit.a)}, RMS residual {fit.rms:.3g}"))
             continue
         if spec.kind == "wrench":
             a = spec.value

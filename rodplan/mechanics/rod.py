@@ -304,6 +304,13 @@ class Rod:
 
         return wrench_to_chart(torque, force, sensor_pose)
 
+    def fit_shape(self, points, max_rms: float | None = None):
+        """Fit a chart point to centre-line points (k, 3) in the base frame, from the base to
+        the tip (``rodplan.shapefit.fit_shape``): an object with ``.a`` and ``.rms``."""
+        from ..shapefit import fit_shape
+
+        return fit_shape(self, points, max_rms=max_rms)
+
     def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
 
