@@ -254,34 +254,75 @@ def _view_dir(ax) -> np.ndarray:
     return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
 
 
-def draw_state(ax, out: PlanOutput, k: int, centre, half) -> None:
+def draw_state(ax, out: PlanOutput, k: int, centre, half, labels: bool = False) -> None:
     _setup_axes(ax, centre, half)
     _draw_obstacles(ax, out)
+    G = out.gripper[:, :3]
+    ax.plot(G[:, 0], G[:, 1], G[:, 2], color="0.35", lw=0.8, ls="--")  # the gripper's path
     _draw_rod(ax, out.positions[k], out.radius, half, _view_dir(ax))
     size = 0.15 * half
     _draw_frame(ax, out.base_pose, size)
     _draw_frame(ax, _pose_from_tum(out.gripper[k]), size)
+    if labels:
+        ax.text(*out.base_pose[:3, 3], " base", fontsize=7)
+        ax.text(*out.gripper[k, :3], " gripper", fontsize=7)
+
+
+def key_rows(out: PlanOutput) -> list[tuple[int, str]]:
+    """[(row, label)]: the start, each via point (the path's vertex equal to it) and the goal."""
+    prob = out.summary.get("problem") or {}
+    via = np.asarray(prob.get("via") or [], dtype=float).reshape(-1, 6)
+    rows, last = [(0, "start")], 0
+    wp = np.flatnonzero(out.waypoint)
+    for i, v in enumerate(via):
+        hit = [r for r in wp if r > last and np.allclose(out.a[r], v, rtol=0, atol=1e-9 * max(
+            1.0, float(np.abs(v).max())))]
+        if hit:
+            last = int(hit[0])
+            rows.append((last, f"via[{i}]"))
+    rows.append((len(out.s) - 1, "goal"))
+    return rows
 
 
 def frame_indices(out: PlanOutput, count: int) -> np.ndarray:
-    """count rows evenly spaced in s (always the first and the last)."""
-    targets = np.linspace(out.s[0], out.s[-1], count)
-    idx = np.searchsorted(out.s, targets).clip(0, len(out.s) - 1)
-    idx[0], idx[-1] = 0, len(out.s) - 1
+    """count rows: the start, the via points and the goal (:func:`key_rows`) spread evenly
+    over the frames, and between them rows evenly spaced in s."""
+    keys = [r for r, _ in key_rows(out)]
+    legs = len(keys) - 1
+    if legs < 1 or count < legs + 1:
+        targets = np.linspace(out.s[0], out.s[-1], count)
+        idx = np.searchsorted(out.s, targets).clip(0, len(out.s) - 1)
+        idx[0], idx[-1] = 0, len(out.s) - 1
+        return idx
+    at = np.round(np.linspace(0, count - 1, legs + 1)).astype(int)  # frames of the key rows
+    idx = np.empty(count, int)
+    for leg in range(legs):
+        f0, f1, r0, r1 = at[leg], at[leg + 1], keys[leg], keys[leg + 1]
+        targets = np.linspace(out.s[r0], out.s[r1], f1 - f0 + 1)
+        idx[f0:f1 + 1] = np.searchsorted(out.s, targets).clip(r0, r1)
+        idx[f0], idx[f1] = r0, r1
     return idx
 
 
 def storyboard(out: PlanOutput, path: str, rows: int = 3, cols: int = 4) -> str:
-    """A grid of frames along the path, written to ``path`` (PNG), whole or not at all."""
+    """A grid of frames along the path, written to ``path`` (PNG), whole or not at all: the
+    via points in frames of their own, base and gripper labelled, the gripper's path dashed."""
     plt = _mpl()
     centre, half = _scene_limits(out)
     fig = plt.figure(figsize=(3.2 * cols, 3.1 * rows))
+    labels = dict(key_rows(out))
     for i, k in enumerate(frame_indices(out, rows * cols)):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        draw_state(ax, out, int(k), centre, half)
-        ax.set_title(f"s = {out.s[k]:.2f}", fontsize=9)
-    fig.suptitle(f"{out.summary.get('planner', '')}: {len(out.s)} states, "
-                 f"{int(out.waypoint.sum())} waypoints", fontsize=11)
+        draw_state(ax, out, int(k), centre, half, labels=i == 0)
+        tag = f"{labels[int(k)]}, " if int(k) in labels else ""
+        ax.set_title(f"({chr(97 + i)}) {tag}s = {out.s[k]:.2f}", fontsize=9)
+    prob = out.summary.get("problem") or {}
+    name = os.path.splitext(os.path.basename(prob.get("file") or ""))[0]
+    length = prob.get("length")
+    units = f"; positions in the rod's units (length {length:g})" if length else ""
+    fig.suptitle(f"{name + ': ' if name else ''}{out.summary.get('planner', '')}, "
+                 f"{len(out.s)} states, {int(out.waypoint.sum())} waypoints{units}",
+                 fontsize=11)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.0, hspace=0.12)
     _save(fig, path)
     plt.close(fig)
