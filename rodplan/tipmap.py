@@ -62,7 +62,11 @@ SWITCH_RESIDUAL = 1e-4
 #: the seed of the map's samples (the map is a cache: the same for every caller)
 MAP_SEED = 20140101
 #: changes when the map's contents would change (so an old cached map is not used)
-MAP_VERSION = 2
+MAP_VERSION = 3
+#: the map's random walks: samples per walk, step (box half widths), states between samples
+WALK_SAMPLES = 8
+WALK_STEP = 0.05
+WALK_THIN = 4
 
 _MAPS: dict[tuple, TipMap] = {}
 _UNIT_RODS: dict[tuple, object] = {}
@@ -157,20 +161,48 @@ def cache_dir() -> str | None:
     return os.path.join(base, "rodplan")
 
 
-def build_map(rod, box, size: int, rng: np.random.Generator) -> TipMap:
-    """``size`` stable points drawn uniformly from ``box`` (rejection) and their tips."""
-    t0 = time.perf_counter()
-    found, n, drawn = [], 0, 0
-    while n < size:
-        A = rng.uniform(-box, box, size=(8192, 6))
+def _uniform_stable(rod, box, rng, n: int) -> tuple[np.ndarray, int]:
+    """n stable points drawn uniformly from the box by rejection, and how many were drawn."""
+    found, k, drawn = [], 0, 0
+    while k < n:
+        A = rng.uniform(-box, box, size=(4096, 6))
         drawn += len(A)
         S = A[rod.is_stable(A)]
         found.append(S)
-        n += len(S)
-        if drawn >= 200 * size + 100_000 and n == 0:
+        k += len(S)
+        if drawn >= 400_000 and k == 0:
             raise InvalidInputError(f"no stable point among {drawn} samples of the box "
                                     f"{box.tolist()}: the box does not fit the rod")
-    A = np.vstack(found)[:size]
+    return np.vstack(found)[:n], drawn
+
+
+def build_map(rod, box, size: int, rng: np.random.Generator) -> TipMap:
+    """``size`` stable points of the box, uniformly distributed, and their tips and J(1).
+
+    ``size // WALK_SAMPLES`` seeds are drawn uniformly by rejection; from each, a random walk
+    (Metropolis with a symmetric Gaussian step of WALK_STEP box half widths; a step is taken
+    iff it stays in the box and stable) keeps every WALK_THIN-th state. The uniform
+    distribution on the stable part of the box is the walk's stationary one and the seeds
+    already follow it, so every kept state is uniformly distributed too (neighbours in one
+    walk are correlated); this costs a few verdicts per sample instead of the rejection's
+    1 / (stable share of the box), about 45 for the paper's box.
+    """
+    t0 = time.perf_counter()
+    seeds, drawn = _uniform_stable(rod, box, rng, max(1, size // WALK_SAMPLES))
+    walk, out, n = seeds.copy(), [seeds], len(seeds)
+    step = 0
+    while n < size:
+        trial = walk + rng.normal(0.0, WALK_STEP, walk.shape) * box
+        ok = np.all(np.abs(trial) <= box, axis=1)
+        if np.any(ok):
+            ok[ok] = rod.is_stable(trial[ok])
+        walk[ok] = trial[ok]
+        drawn += len(walk)
+        step += 1
+        if step % WALK_THIN == 0:
+            out.append(walk.copy())
+            n += len(walk)
+    A = np.vstack(out)[:size]
     stable, T, J = rod.tip_and_jacobian(A, rtol=COARSE_RTOL)
     return TipMap(A=A[stable], tips=T[stable], jacobians=J[stable], box=box, drawn=drawn,
                   build_s=time.perf_counter() - t0)
@@ -181,8 +213,13 @@ def pose_distance(b1, b2, length: float = 1.0) -> np.ndarray | float:
     of R1^T R2 [rad]. Broadcasts over leading axes of (..., 4, 4) poses."""
     b1, b2 = np.asarray(b1, dtype=float), np.asarray(b2, dtype=float)
     dp = np.linalg.norm(b1[..., :3, 3] - b2[..., :3, 3], axis=-1) / length
-    tr = np.einsum("...ij,...ij->...", b1[..., :3, :3], b2[..., :3, :3])
-    theta = np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
+    Rr = np.swapaxes(b1[..., :3, :3], -1, -2) @ b2[..., :3, :3]
+    # theta = atan2(sin, cos), both from R1^T R2: exact near 0 (arccos of the trace is not)
+    s = 0.5 * np.linalg.norm(np.stack([Rr[..., 2, 1] - Rr[..., 1, 2], Rr[..., 0, 2]
+                                       - Rr[..., 2, 0], Rr[..., 1, 0] - Rr[..., 0, 1]],
+                                      axis=-1), axis=-1)
+    c = 0.5 * (np.trace(Rr, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(s, c)
     d = np.sqrt(dp**2 + theta**2)
     return float(d) if np.ndim(d) == 0 else d
 
@@ -349,15 +386,13 @@ class _Runs:
             F = np.array(found) / scale
             near = (np.linalg.norm(X[:, None] - F[None], axis=2) < PRUNE_RADIUS).any(axis=1)
             keep &= ~near | self.converged
-        order = np.argsort(self.err)
-        kept: list[int] = []
-        for i in order:
-            if keep[i] and not self.converged[i]:
-                if any(np.linalg.norm(X[i] - X[j]) < PRUNE_RADIUS for j in kept):
-                    keep[i] = False
-                    continue
-            if keep[i]:
-                kept.append(i)
+        close = np.sum((X[:, None] - X[None]) ** 2, axis=2) < PRUNE_RADIUS**2
+        conv = self.converged
+        kept = np.zeros(len(X), bool)
+        for i in np.argsort(self.err):  # the run with the smaller residual goes on
+            if keep[i] and not conv[i] and np.any(close[i] & kept):
+                keep[i] = False
+            kept[i] = keep[i]
         self._keep(keep)
 
     def pop_converged(self) -> np.ndarray:
@@ -405,7 +440,7 @@ def iter_equilibria(rod, tip, *, box=None, starts: int = MAX_STARTS, random_star
             if i >= len(S) and drawn < random_starts and len(runs) < width:
                 X = rng.uniform(-m.box, m.box, size=(4096, 6))
                 X = X[unit.is_stable(X)][: random_starts - drawn]
-                drawn += len(X)
+                drawn += len(X)  # (stable points drawn: the random starts)
                 S = np.vstack([S[i:], X])
                 i = 0
                 continue
