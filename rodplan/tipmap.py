@@ -62,11 +62,7 @@ SWITCH_RESIDUAL = 1e-4
 #: the seed of the map's samples (the map is a cache: the same for every caller)
 MAP_SEED = 20140101
 #: changes when the map's contents would change (so an old cached map is not used)
-MAP_VERSION = 3
-#: the map's random walks: samples per walk, step (box half widths), states between samples
-WALK_SAMPLES = 8
-WALK_STEP = 0.05
-WALK_THIN = 4
+MAP_VERSION = 2
 
 _MAPS: dict[tuple, TipMap] = {}
 _UNIT_RODS: dict[tuple, object] = {}
@@ -165,7 +161,7 @@ def _uniform_stable(rod, box, rng, n: int) -> tuple[np.ndarray, int]:
     """n stable points drawn uniformly from the box by rejection, and how many were drawn."""
     found, k, drawn = [], 0, 0
     while k < n:
-        A = rng.uniform(-box, box, size=(4096, 6))
+        A = rng.uniform(-box, box, size=(8192, 6))
         drawn += len(A)
         S = A[rod.is_stable(A)]
         found.append(S)
@@ -177,32 +173,14 @@ def _uniform_stable(rod, box, rng, n: int) -> tuple[np.ndarray, int]:
 
 
 def build_map(rod, box, size: int, rng: np.random.Generator) -> TipMap:
-    """``size`` stable points of the box, uniformly distributed, and their tips and J(1).
+    """``size`` stable points drawn uniformly from ``box`` (rejection), their tips and J(1).
 
-    ``size // WALK_SAMPLES`` seeds are drawn uniformly by rejection; from each, a random walk
-    (Metropolis with a symmetric Gaussian step of WALK_STEP box half widths; a step is taken
-    iff it stays in the box and stable) keeps every WALK_THIN-th state. The uniform
-    distribution on the stable part of the box is the walk's stationary one and the seeds
-    already follow it, so every kept state is uniformly distributed too (neighbours in one
-    walk are correlated); this costs a few verdicts per sample instead of the rejection's
-    1 / (stable share of the box), about 45 for the paper's box.
+    (Random walks from uniform seeds cost fewer verdicts per sample, but their correlated
+    samples found fewer equilibria: 10 of the 11 that a 100x longer search found on four
+    poses, against all of them from the independent samples.)
     """
     t0 = time.perf_counter()
-    seeds, drawn = _uniform_stable(rod, box, rng, max(1, size // WALK_SAMPLES))
-    walk, out, n = seeds.copy(), [seeds], len(seeds)
-    step = 0
-    while n < size:
-        trial = walk + rng.normal(0.0, WALK_STEP, walk.shape) * box
-        ok = np.all(np.abs(trial) <= box, axis=1)
-        if np.any(ok):
-            ok[ok] = rod.is_stable(trial[ok])
-        walk[ok] = trial[ok]
-        drawn += len(walk)
-        step += 1
-        if step % WALK_THIN == 0:
-            out.append(walk.copy())
-            n += len(walk)
-    A = np.vstack(out)[:size]
+    A, drawn = _uniform_stable(rod, box, rng, size)
     stable, T, J = rod.tip_and_jacobian(A, rtol=COARSE_RTOL)
     return TipMap(A=A[stable], tips=T[stable], jacobians=J[stable], box=box, drawn=drawn,
                   build_s=time.perf_counter() - t0)

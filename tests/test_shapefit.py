@@ -45,8 +45,8 @@ def test_wrench_to_shape_to_fit_round_trip():
 
 @pytest.mark.slow
 def test_noisy_points_within_the_measured_bound():
-    # scripts/bench_shapefit.py: noise 1e-4 of the length on 15 points gives |da| / |a| of at
-    # most about 2 % (measured); here within 5 %
+    # scripts/bench_shapefit.py: noise 1e-4 of the length on 15 points gave |da| / |a| of at
+    # most 0.21 % over 4 fits (and 0.2-1.9 % in 3 more trials on this state); here 5 %
     rod = Rod()
     rng = np.random.default_rng(3)
     P = _points(rod, A0, 15, rng)
