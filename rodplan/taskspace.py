@@ -97,10 +97,9 @@ def rod_from_spec(rod_d: dict, number, vector) -> tuple[np.ndarray, float, float
     radius = number(rod_d["radius"], "rod.radius", strict=False)
     length = number(rod_d.get("length", 1.0), "rod.length")
     if "stiffness" in rod_d:
-        stiffness = vector(rod_d["stiffness"], "rod.stiffness", 3)
-        if np.any(stiffness <= 0):
-            raise ProblemError(f"rod.stiffness: must be three numbers > 0, got "
-                               f"{rod_d['stiffness']!r}")
+        from . import checks
+
+        stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
         return stiffness, radius, length, None
     mat = rod_d["material"]
     keys = ("young_modulus", "shear_modulus", "yield_strain", "max_strain")

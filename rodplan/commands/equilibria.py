@@ -17,12 +17,15 @@ import tempfile
 
 import numpy as np
 
-from ..cli import EXIT_NOT_SOLVED, EXIT_OK, register
+from .. import checks
 from ..errors import InvalidInputError
+from .common import EXIT_NOT_SOLVED, EXIT_OK, add_problem_argument, load_problem, option
+
+HELP = "list the stable, collision-free equilibria with a gripper pose"
 
 
-def _args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("problem", metavar="PROBLEM.yaml", help="problem file (rod, box, obstacles)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_problem_argument(p)
     p.add_argument("--gripper", metavar="V", nargs=7, required=True,
                    help="the moving gripper's pose in the world: X Y Z QX QY QZ QW")
     p.add_argument("--count", metavar="N", default="16",
@@ -44,19 +47,13 @@ def _pose(values: list[str]) -> np.ndarray:
     return pose_from_spec({"position": v[:3], "quaternion": v[3:]}, "--gripper")
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from .. import plots
-    from ..problem import load_problem
     from ..taskspace import pose_equilibria
 
-    try:
-        count = int(args.count)
-    except ValueError:
-        count = 0
-    if count < 1:
-        raise InvalidInputError(f"--count: expected an integer >= 1, got {args.count!r}")
+    count = option(args.count, "--count", checks.integer, int, low=1)
     world = _pose(args.gripper)
-    problem = load_problem(args.problem, check_states=False)
+    problem = load_problem(args.problem, False, check_states=False)
     tip, E, energies = pose_equilibria(problem, world, count=count)
     name = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{name}_equilibria")
@@ -84,6 +81,3 @@ def _run(args: argparse.Namespace) -> int:
     print(f"wrote {csv_path}, {png_path}")
     return EXIT_OK
 
-
-register("equilibria", "list the stable, collision-free equilibria with a gripper pose",
-         _args, _run)

@@ -36,8 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from ..problem import RECHECK_RTOL, SEED_MAX, Problem
+from .. import checks
+from ..checks import SEED_MAX
+from ..errors import PlanningError, RodplanError
+from ..problem import RECHECK_RTOL, Problem
 from ..taskspace import goal_regions
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
@@ -218,9 +220,14 @@ class _Run:
             pdef.setOptimizationObjective(objective)
         planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
-        planner.setup()
         ptc = self.ptc(seconds)
-        status = planner.solve(ptc)
+        try:
+            planner.setup()
+            status = planner.solve(ptc)
+        except RodplanError:
+            raise
+        except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
+            raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         self.checker.on_error = None
         self.reraise()
         text = status.asString() if hasattr(status, "asString") else str(status)
@@ -295,22 +302,21 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             first exact solution instead of using the whole time limit to improve it.
 
     Returns:
-        PlanResult. Raises InvalidInputError for bad arguments, and re-raises any exception
-        raised inside an OMPL callback.
+        PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
+        code fails (an ``ompl::Exception`` in the planner's setup or solve), and re-raises any
+        exception raised inside an OMPL callback.
     """
     name = problem.planner if planner is None else planner
     params = problem.planner_params if name == problem.planner else {}
-    limit = problem.time_limit if time_limit is None else float(time_limit)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`time_limit` must be a finite number > 0, got {time_limit!r}")
+    limit = (problem.time_limit if time_limit is None
+             else checks.time_limit(time_limit, "`time_limit`"))
     if seed is None:
         seed = problem.seed
     if seed is None:
         seed = int(np.random.default_rng().integers(0, SEED_MAX + 1))
-    seed = int(seed)
-    if not 0 <= seed <= SEED_MAX:
-        raise InvalidInputError(f"`seed` must be an integer in [0, {SEED_MAX}], got {seed}")
-    res = default_resolution(problem.rod) if resolution is None else float(resolution)
+    seed = checks.seed(seed, "`seed`")
+    res = (default_resolution(problem.rod) if resolution is None
+           else checks.number(resolution, "`resolution`"))
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name)

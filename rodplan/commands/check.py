@@ -1,0 +1,27 @@
+"""``rodplan check PROBLEM.yaml``: is each of the start, via points and goal valid, and why not."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import EXIT_NOT_SOLVED, EXIT_OK, add_problem_argument, load_problem
+
+HELP = "say whether the start, via points and goal are valid, and why not"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_problem_argument(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..problem import state_verdict
+
+    problem = load_problem(args.problem, False, check_states=False)
+    all_ok = True
+    notes = {r.key: r.note for r in problem.resolved}  # gripper poses, wrenches, shapes
+    for key, a in problem.points():
+        ok, why = state_verdict(problem, a)
+        all_ok &= ok
+        note = f" ({notes[key]})" if key in notes else ""
+        print(f"{key}: {'valid' if ok else 'invalid: ' + why}{note}")
+    return EXIT_OK if all_ok else EXIT_NOT_SOLVED
