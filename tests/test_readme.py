@@ -78,7 +78,7 @@ def test_every_subcommand_named_has_help(command):
 def test_the_command_table_shows_real_options():
     table = re.search(r"^## Commands\n(.*?)^## ", README, re.S | re.M).group(1)
     rows = re.findall(r"^\| `rodplan ([a-z]+)([^`]*)`", table, re.M)
-    assert len(rows) == 6
+    assert len(rows) == 7  # every subcommand, once
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command").choices
     assert sorted(name for name, _ in rows) == sorted(sub)
