@@ -379,7 +379,10 @@ def resolve_points(problem, specs: list[PointSpec]):
                                      f"{_fmt(a)}"))
             continue
         where = f"{spec.key}.gripper"
-        tip, E, energies = pose_equilibria(problem, spec.value, key=where)
+        # the verdicts: an arm's (which starts from the start) once the start is known
+        judge = (dataclasses.replace(problem, start=points["start"]) if "start" in points
+                 else dataclasses.replace(problem, robot=None))
+        tip, E, energies = pose_equilibria(judge, spec.value, key=where)
         if len(E) == 0:
             raise ProblemError(f"{where}: no stable, collision-free equilibrium inside the "
                                f"sampling box found with the gripper at "

@@ -15,7 +15,7 @@ import os
 
 from .. import checks
 from ..errors import InvalidInputError
-from . import common
+from . import common, jobopts
 from .common import option
 
 HELP = "run several planners many times on a problem (OMPL's benchmark log)"
@@ -38,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         out="output directory (default: out/<problem file name>-benchmark)",
         no_simplify="do not let OMPL simplify the solutions (never simplified with "
                     "local_connection: B)")
+    jobopts.add_arguments(p, None, "run the planners on P local processes, one planner each "
+                          "(default: one after another in this process, the timing "
+                          "undisturbed)", "planner")
 
 
 def parse_planners(text: str) -> list[str]:
@@ -54,7 +57,7 @@ def parse_planners(text: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import benchmark_stats
+    from .. import benchmark_stats, jobs
     from ..export import _write_text, write_atomically
     from ..planning.ompl_benchmark import benchmark
 
@@ -66,20 +69,26 @@ def run(args: argparse.Namespace) -> int:
     problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
+    processes = jobopts.processes(args) or 1
     progress = common.Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
                        simplify=not args.no_simplify, resolution=resolution,
-                       progress=progress)
+                       progress=progress, out_dir=out, processes=processes,
+                       cluster=args.cluster, resume=args.resume, progress_bar=not args.quiet)
     rows = benchmark_stats.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
-    written = write_atomically(out, {
-        "benchmark.log": _write_text(result.log),
-        "summary.csv": _write_text(benchmark_stats.summary_csv(rows)),
-        "benchmark.png": lambda path: benchmark_stats.plot(result, rows, path, title),
-    })
+    with jobs.deferred_interrupts():
+        written = write_atomically(out, {
+            "benchmark.log": _write_text(result.log),
+            "summary.csv": _write_text(benchmark_stats.summary_csv(rows)),
+            "benchmark.png": lambda path: benchmark_stats.plot(result, rows, path, title),
+        })
+        jobs.clear(out, "benchmark")
     print(benchmark_stats.summary_table(rows))
-    print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s (seed "
-          f"{result.seed}); wrote {', '.join(written)}")
+    found, _ = result.chunks
+    again = f", {found} planners kept from the interrupted run" if found else ""
+    print(f"{len(planners)} planners x {runs} runs in {result.wall_s:.1f} s on {result.where} "
+          f"(seed {result.seed}{again}); wrote {', '.join(written)}")
     return common.EXIT_OK
 
