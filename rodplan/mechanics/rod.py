@@ -267,13 +267,29 @@ class Rod:
         return stable, T, J
 
     def equilibria_at(self, tip, count: int = 8, rng=None) -> np.ndarray:
-        """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count.
-
-        Newton's method on tip(a) = b with J(1), from many starting points (CONTRACT section 6).
-        """
-        from .equilibria import equilibria_at
+        """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count,
+        sorted by elastic energy. Newton's method on tip(a) = b with J(1) from the map of the
+        tip map's fibres (:mod:`rodplan.tipmap`); with ``rng`` also from random starts. A tip
+        out of reach raises ``rodplan.tipmap.UnreachableError`` (an InvalidInputError)."""
+        from ..tipmap import equilibria_at
 
         return equilibria_at(self, tip, count=count, rng=rng)
+
+    def from_wrench(self, torque, force, sensor_pose=None) -> np.ndarray:
+        """The chart point a (6,) from what a force/torque sensor at the base gripper reads:
+        the moment (about the sensor's origin) and force the rod exerts on the gripper, in the
+        sensor's frame, the sensor at ``sensor_pose`` (4, 4) in the base frame (None: the base
+        frame): a = (R m_S + p x (R f_S), R f_S) (``rodplan.taskspace.wrench_to_chart``)."""
+        from ..taskspace import wrench_to_chart
+
+        return wrench_to_chart(torque, force, sensor_pose)
+
+    def fit_shape(self, points, max_rms: float | None = None):
+        """Fit a chart point to centre-line points (k, 3) in the base frame, from the base to
+        the tip (``rodplan.shapefit.fit_shape``): an object with ``.a`` and ``.rms``."""
+        from ..shapefit import fit_shape
+
+        return fit_shape(self, points, max_rms=max_rms)
 
     def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
