@@ -103,12 +103,17 @@ def test_gripper_goal_equilibria_have_the_pose_and_are_stable(pose_problem):
 def test_goal_region_samples(pose_problem):
     from rodplan.planning._ompl import ob
     from rodplan.planning.goal import PoseGoalRegion
-    from rodplan.planning.space import make_space, to_array
+    from rodplan.planning.metric import chart_scale
+    from rodplan.planning.space import Chart
 
     p, b = pose_problem
     goal = p.resolved[-1]
-    si = ob.SpaceInformation(make_space(p.moment_max, p.force_max))
-    region = PoseGoalRegion(si, p.rod, goal.tip, goal.equilibria)
+    # the planner's scaled coordinates y = w a: the region must convert both ways
+    chart = Chart(p.moment_max, p.force_max, chart_scale(p.rod, p.moment_max, p.force_max))
+    assert chart.w[0] > 1.0
+    si = ob.SpaceInformation(chart.make_space())
+    region = PoseGoalRegion(si, p.rod, goal.tip, goal.equilibria, chart)
+    to_array = chart.to_array
     assert region.maxSampleCount() == len(goal.equilibria)
     st = ob.State(si.getStateSpace())
     seen = []
@@ -119,7 +124,7 @@ def test_goal_region_samples(pose_problem):
         assert region.distanceGoal(st()) <= 1e-8 and region.isSatisfied(st())
         assert p.freeconf.check(a).ok
     assert len({tuple(x) for x in seen}) == len(goal.equilibria)
-    st()[3] += 1.0  # off the fibre
+    st()[3] += chart.w[3]  # off the fibre by 1 in a4
     assert region.distanceGoal(st()) > 1e-3
 
 
