@@ -134,6 +134,9 @@ def summary(result, problem=None) -> dict:
             "obstacles": len(problem.obstacles),
             "planar": getattr(problem, "dim", 6) == 3,
         }
+        from .taskspace import summary_extras
+
+        d.update(summary_extras(problem, result))  # start_a, goal_a, goal_equilibrium
     return _jsonable(d)
 
 

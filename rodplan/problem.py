@@ -40,14 +40,13 @@ RECHECK_RTOL = 1e-6
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
          "base_pose", "seed", "execution", "robot"),
-    "rod": ("stiffness", "radius", "length"),
+    "rod": ("stiffness", "material", "radius", "length"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
     "base_pose": ("position", "quaternion"),
 }
 _REQUIRED = {
-    "": ("rod", "sampling", "start", "goal"),
-    "rod": ("stiffness", "radius"),
+    "": ("rod", "start", "goal"),
     "sampling": ("moment_max", "force_max"),
 }
 
@@ -98,6 +97,10 @@ class Problem:
             rod following by continuation), paper section 5.5.
         obstacles: ``rodplan.collision.Obstacle`` objects in the world frame.
         base_pose: (4, 4) world <- base gripper.
+        strain_limit: a ``rodplan.taskspace.StrainLimit`` (``rod.material.yield_strain``) or
+            None.
+        resolved: ``rodplan.taskspace.Resolved`` for each start, via point or goal given as a
+            gripper pose or a wrench (what it was and the chart point it became).
         seed: None or an int in [0, SEED_MAX].
         source: the problem file, if loaded from one.
     """
@@ -116,6 +119,8 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    strain_limit: object = None
+    resolved: tuple = ()
     execution: object = None  # rodplan.timing.Execution or None
     robot: object = None  # rodplan.robot.Arm or None
     #: coordinates of a chart point, of which the first n_moments are moments
@@ -148,7 +153,7 @@ class Problem:
     @cached_property
     def freeconf(self) -> FreeConf:
         """FREECONF of this problem (stability, self-collision, obstacles)."""
-        return FreeConf(self.rod, self.collision)
+        return FreeConf(self.rod, self.collision, strain=self.strain_limit)
 
     @property
     def half_widths(self) -> np.ndarray:
@@ -248,22 +253,31 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     if is_planar(data):  # the planar rod of paper section 3 (rodplan.planar_problem)
         return planar_problem_from_dict(data, base_dir, check_states=check_states)
     top = _mapping(data, "")
-    rod_d = _mapping(top["rod"], "rod")
-    stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
-    radius = _number(rod_d["radius"], "rod.radius", strict=False)
-    length = _number(rod_d.get("length", 1.0), "rod.length")
+    from . import taskspace
+
+    stiffness, radius, length, strain_limit = taskspace.rod_from_spec(
+        _mapping(top["rod"], "rod"), _number, _vector)
     rod = Rod(stiffness, radius, length)
 
-    box = _mapping(top["sampling"], "sampling")
-    moment_max = _number(box["moment_max"], "sampling.moment_max")
-    force_max = _number(box["force_max"], "sampling.force_max")
+    if "sampling" in top:
+        box = _mapping(top["sampling"], "sampling")
+        moment_max = _number(box["moment_max"], "sampling.moment_max")
+        force_max = _number(box["force_max"], "sampling.force_max")
+    else:  # the paper's box in the rod's own units
+        from .tipmap import default_box
 
-    start = _vector(top["start"], "start", 6)
-    goal = _vector(top["goal"], "goal", 6)
+        moment_max, force_max = default_box(rod)[[0, 3]].tolist()
+
     via_d = top.get("via") or []
     if not isinstance(via_d, list):
         raise _fail("via", "must be a list of chart points [[a1, ..., a6], ...]", via_d)
-    via = np.array([_vector(v, f"via[{i}]", 6) for i, v in enumerate(via_d)]).reshape(-1, 6)
+    # chart points, or a gripper pose / a wrench (rodplan.taskspace), resolved below
+    specs = [taskspace.parse_point(top["start"], "start", _vector, base_dir),
+             *[taskspace.parse_point(v, f"via[{i}]", _vector, base_dir)
+               for i, v in enumerate(via_d)],
+             taskspace.parse_point(top["goal"], "goal", _vector, base_dir)]
+    start = goal = np.zeros(6)
+    via = np.zeros((len(via_d), 6))
 
     planner_d = _mapping(top.get("planner") or {}, "planner")
     name = planner_d.get("name", DEFAULT_PLANNER)
@@ -303,8 +317,10 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         rod=rod, moment_max=moment_max, force_max=force_max, start=start, goal=goal, via=via,
         planner=name, planner_params=dict(params), time_limit=time_limit,
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
-        seed=top.get("seed"), execution=execution, robot=robot,
+        seed=top.get("seed"), strain_limit=strain_limit, execution=execution, robot=robot,
     )
+    validate(problem, check_states=False)
+    problem = taskspace.resolve_points(problem, specs)
     return validate(problem, check_states=check_states)
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-COMMANDS = ("plan", "check", "planners", "show", "experiment", "benchmark", "roadmap")
+COMMANDS = ("plan", "check", "planners", "show", "experiment", "benchmark", "roadmap",
+            "equilibria")
 
 
 def load() -> dict[str, ModuleType]:

@@ -42,8 +42,10 @@ from ..checks import SEED_MAX
 from ..errors import PlanningError, RodplanError
 from ..gripper_refine import refine
 from ..problem import RECHECK_RTOL, Problem
+from ..taskspace import goal_regions
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
+from .goal import PoseGoalRegion
 from .metric import chart_scale
 from .registry import VALID_MILESTONES, make_planner, set_params
 from .space import Chart
@@ -158,6 +160,7 @@ class _Run:
         self.roadmap_data = None
         #: chart points of the current query (start, goal): the lazy planners' query bias
         self.query: list[np.ndarray] = []
+        self._goals = []
 
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart)
@@ -219,11 +222,21 @@ class _Run:
         if self.checker.error is not None:
             raise self.checker.error
 
-    def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float):
-        """(status string, exact, path (k, 6) or None, goal distance)."""
+    def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float,
+                  region=None):
+        """(status string, exact, path (k, 6) or None, goal distance). With ``region`` (a
+        ``rodplan.taskspace.Resolved`` gripper pose) the goal is its PoseGoalRegion, and the
+        goal distance is the pose distance of the path's end."""
         pdef = ob.ProblemDefinition(self.si)
-        pdef.setStartAndGoalStates(self.chart.make_state(self.space, a0),
-                                   self.chart.make_state(self.space, a1))
+        if region is None:
+            pdef.setStartAndGoalStates(self.chart.make_state(self.space, a0),
+                                       self.chart.make_state(self.space, a1))
+        else:
+            pdef.addStartState(self.chart.make_state(self.space, a0))
+            goal = PoseGoalRegion(self.si, self.problem.rod, region.tip, region.equilibria,
+                                  self.chart)
+            self._goals.append(goal)  # OMPL holds it; keep the Python side alive too
+            pdef.setGoal(goal)
         if self.first_solution:
             # optimizing planners stop once the objective is satisfied: any path satisfies it
             objective = ob.PathLengthOptimizationObjective(self.si)
@@ -257,6 +270,9 @@ class _Run:
         # the path's ends are OMPL's copies of the start (and, if exact, goal) state: their
         # chart points are a0 and a1 up to the rounding of y = w a and back
         P[0] = a0
+        if region is not None:
+            return text, exact, P, pdef.getGoal().distanceGoal(path.getState(
+                path.getStateCount() - 1)), path
         if exact:
             P[-1] = a1
         return text, exact, P, float(np.linalg.norm(P[-1] - a1)), path
@@ -358,6 +374,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
                         load_s=load_s)
 
     legs = [problem.start, *problem.goals]
+    regions = goal_regions(problem)  # a leg ending at a gripper pose: any of its equilibria
     n_legs = len(legs) - 1
     raw, simp, paths = [], [], []
     exact_legs = 0
@@ -365,7 +382,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         left = limit - result.time_s
         t0 = time.perf_counter()
         status, exact, P, gdist, path = run.solve_leg(
-            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3))
+            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3), regions[k])
+        if P is not None and regions[k] is not None:
+            legs[k + 1] = P[-1]  # the equilibrium reached; the next leg starts there
         result.time_s += time.perf_counter() - t0
         result.status, result.goal_distance = status, gdist
         if P is None:
