@@ -24,6 +24,7 @@ import yaml
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
+from .tolerances import RECHECK_RTOL, box_half_widths
 
 #: local connection strategies (paper section 5.5): straight lines in the chart A, or in B
 LOCAL_CONNECTIONS = ("A", "B")
@@ -32,11 +33,8 @@ DEFAULT_TIME_LIMIT = 10.0
 #: seeds must fit OMPL's 32-bit seed (plan() passes seed + 1, as OMPL ignores 0)
 SEED_MAX = 2**32 - 2
 
-#: integration tolerance of the stricter stability check of start, goal, via points and every
-#: output state: FREECONF uses the kernel's faster VERDICT_RTOL = 1e-4, which misses a close
-#: pair of conjugate points in about 1 of 500 stable samples of the paper's box; 1e-6 finds
-#: them (their verdicts agree with ``Rod.equilibrium``'s)
-RECHECK_RTOL = 1e-6
+#: RECHECK_RTOL (rodplan.tolerances): the stricter stability check of start, goal, via points
+#: and every output state
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
@@ -150,7 +148,7 @@ class Problem:
     @property
     def half_widths(self) -> np.ndarray:
         """(6,) half widths of the sampling box."""
-        return np.array([self.moment_max] * 3 + [self.force_max] * 3)
+        return box_half_widths(self.moment_max, self.force_max)
 
     @property
     def goals(self) -> np.ndarray:

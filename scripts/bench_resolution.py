@@ -21,6 +21,7 @@ import numpy as np
 
 from rodplan import Rod
 from rodplan.freeconf import FreeConf
+from rodplan.tolerances import paper_box
 
 
 def main(argv=None) -> None:
@@ -42,7 +43,7 @@ def main(argv=None) -> None:
         collision = RodCollision(args.radius, 1.0)
     fc = FreeConf(rod, collision)
     rng = np.random.default_rng(args.seed)
-    h = np.array([2 * np.pi] * 3 + [100.0] * 3)
+    h = paper_box()
     pool = np.zeros((0, 6))
     while len(pool) < 4 * args.pairs:
         A = rng.uniform(-h, h, (20000, 6))

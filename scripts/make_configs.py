@@ -31,8 +31,9 @@ import numpy as np
 from rodplan import Rod
 from rodplan.connect import a_connected
 from rodplan.problem import Problem, state_verdict
+from rodplan.tolerances import PAPER_FORCE_MAX, PAPER_MOMENT_MAX
 
-BOX = (2 * np.pi, 100.0)
+BOX = (PAPER_MOMENT_MAX, PAPER_FORCE_MAX)
 RADIUS = 0.01
 REFERENCE = 0.05  # resolution of the straight-line tests here (finer than the planner's)
 

@@ -47,6 +47,7 @@ from discrete_rod import (  # noqa: E402
 
 import rodplan  # noqa: E402
 from rodplan.errors import IntegrationError  # noqa: E402
+from rodplan.tolerances import paper_box  # noqa: E402
 
 MARGIN = 0.03
 N_SEGMENTS = 128
@@ -54,7 +55,7 @@ C_ISO = (1.0, 1.0, 1.0)
 C_ANISO = (0.5, 1.0, 2.0)
 A_FULL_COUNT_REGRESSION = (-4.446688677250359, 1.271778288135559, 5.44183768269389,
                             96.82629319755209, 16.16093835849212, -12.77368257186447)
-BOX = np.array([2 * np.pi] * 3 + [100.0] * 3)  # the paper's sampling box (section 6.1)
+BOX = paper_box()  # the paper's sampling box (section 6.1)
 
 
 # ---------------------------------------------------------------- the discrete model itself

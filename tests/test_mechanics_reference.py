@@ -12,9 +12,10 @@ import pytest
 import reference as ref
 
 import rodplan
+from rodplan.tolerances import paper_box
 
 STIFFNESSES = [(1.0, 1.0, 1.0), (1.0, 2.0, 0.5), (0.7, 1.0, 1.5), (2.0, 1.0, 1.0)]
-BOX = np.array([2 * np.pi] * 3 + [100.0] * 3)
+BOX = paper_box()
 AGREEMENT = 0.995
 TIP_TOL = 1e-6
 JAC_TOL = 1e-5

@@ -22,10 +22,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
-from .rod import ACCURATE_RTOL
+from ..tolerances import ACCURATE_RTOL, MERGE_TOL, TIP_TOL, paper_box
 
-TIP_TOL = 1e-8
-MERGE_TOL = 1e-6
+__all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_at"]
 #: starts drawn per round, and the most rounds tried
 STARTS_PER_ROUND = 48
 MAX_ROUNDS = 4
@@ -43,9 +42,7 @@ def body_residual(target: np.ndarray, tips: np.ndarray) -> np.ndarray:
 def default_box(rod) -> np.ndarray:
     """(6,) half widths of the start box: the paper's |m| <= 2 pi, |f| <= 100 for the unit rod
     of stiffness 1, scaled to the rod (m ~ c / L, f ~ c / L^2)."""
-    c = float(np.max(rod.stiffness))
-    L = rod.length
-    return np.array([2 * np.pi * c / L] * 3 + [100.0 * c / L**2] * 3)
+    return paper_box(float(np.max(rod.stiffness)), rod.length)
 
 
 def _stable_starts(rod, box, rng, n, max_draws=200_000) -> np.ndarray:

@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..problem import RECHECK_RTOL, SEED_MAX, Problem
+from ..problem import SEED_MAX, Problem
+from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
 from .registry import VALID_MILESTONES, make_planner

@@ -9,14 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tolerances import box_half_widths as box_half_widths
 from ._ompl import ob
 
 DIM = 6
-
-
-def box_half_widths(moment_max: float, force_max: float) -> np.ndarray:
-    """(6,) half widths of the sampling box."""
-    return np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
 
 
 def make_space(moment_max: float, force_max: float) -> ob.RealVectorStateSpace:
