@@ -33,10 +33,13 @@ from scipy.spatial.transform import Rotation
 from .errors import InvalidInputError
 from .lie import se3_inverse, so3_log
 from .mechanics import Rod
-from .mechanics.rod import CHART_TOL, VERDICT_RTOL
+from .tolerances import (
+    B_GOAL_TOL,
+    NEWTON_TOL,
+    TIP_JACOBIAN_RTOL,
+    VERDICT_RTOL,
+)
 
-B_GOAL_TOL = 1e-6
-_NEWTON_TOL = 1e-10
 #: Largest chart distance between tested points of an A-connection, for the paper's unit rod
 #: with c = (1, 1, 1); chosen by scripts/bench_resolution.py (no missed unstable stretch at
 #: 0.5 among 400 segments of the paper's box; 0.8 % missed at 1.0). See default_resolution.
@@ -117,7 +120,7 @@ def _residual(tip: np.ndarray, target: np.ndarray) -> np.ndarray:
     return np.concatenate([_rotvec(Rt @ target[:3, :3]), Rt @ (target[:3, 3] - tip[:3, 3])])
 
 
-def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float = _NEWTON_TOL):
+def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float = NEWTON_TOL):
     """Newton's method on tip(a) = target from a0 with J(1).
 
     Returns (a, converged, stable, tip, J) with the tip and J(1) at the returned a (NaN if it
@@ -146,44 +149,17 @@ class TipMap:
 
     The continuation's iterates need only the tip and J(1): the stability verdict (the
     conjugate-point count, most of the cost of ``Rod.tip_and_jacobian``) is decided only at
-    the points it accepts. Same scaling to the physical rod as ``Rod.tip_and_jacobian``.
-    Returns None outside the chart or if the integration fails.
+    the points it accepts. ``Rod.tip_and_jacobian(a, rtol, verdict=False)`` for one point;
+    returns None outside the chart or if the integration fails.
     """
 
     def __init__(self, rod: Rod, rtol: float):
-        from .mechanics import kernel
-
-        self._k = kernel
         self.rod = rod
         self.rtol = float(rtol)
-        self._ci = 1.0 / rod.stiffness
-        L = rod.length
-        self._rows = np.array([1.0, 1.0, 1.0, L, L, L])
-        self._cols = np.array([L, L, L, L * L, L * L, L * L])
-        self._y = np.empty(kernel.NY)
-        self._t = np.empty(0)
-        self._out = np.empty((0, 1))
-        self._info = np.zeros(4)
-        self._conj = np.empty(0)
 
     def __call__(self, a: np.ndarray):
-        k = self._k
-        u = a * self._cols
-        c = self._ci
-        nu2 = ((u[1] * c[1]) ** 2 + (u[2] * c[2]) ** 2 + (u[5] * c[1]) ** 2
-               + (u[4] * c[2]) ** 2)  # Rod.abnormal_distance, squared
-        if not nu2 > CHART_TOL * CHART_TOL:
-            return None
-        st = k.integrate(u, self._ci, self.rtol, self.rtol * 1e-2, k.OPT_POSE,
-                         self._t, 0, 1, self._y, self._out, self._info, self._conj)
-        y = self._y
-        if st == k.FAILED or not np.all(np.isfinite(y)):
-            return None
-        T = np.eye(4)
-        T[:3, :3] = y[k.I_R:k.I_R + 9].reshape(3, 3)
-        T[:3, 3] = y[k.I_P:k.I_P + 3] * self.rod.length
-        J = (self._rows[:, None] * y[k.I_J:k.I_J + 36].reshape(6, 6)) * self._cols[None, :]
-        return T, J
+        ok, T, J = self.rod.tip_and_jacobian(a, self.rtol, verdict=False)
+        return (T[0], J[0]) if ok[0] else None
 
 
 def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_iter: int = 8):
@@ -280,7 +256,7 @@ def _dense_check(tipmap, beta, s, alpha, slopes, check_batch, resolution, tol) -
 
 
 def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
-              ds_min: float = 1e-4, *, tol: float = _NEWTON_TOL, rtol: float = 1e-9,
+              ds_min: float = 1e-4, *, tol: float = NEWTON_TOL, rtol: float = TIP_JACOBIAN_RTOL,
               verdict_rtol: float | None = None, check_batch=None,
               resolution: float | None = None) -> BConnection:
     """Try to B-connect two stable chart points (paper section 5.5); see the module docstring.

@@ -36,7 +36,13 @@ from .connect import a_line, b_connect, default_resolution, distance_b
 from .errors import InvalidInputError
 from .freeconf import FreeConf
 from .mechanics import Rod
-from .mechanics.rod import VERDICT_RTOL
+from .tolerances import (
+    PAPER_FORCE_MAX,
+    PAPER_MOMENT_MAX,
+    STRAIN_RTOL,
+    VERDICT_RTOL,
+    box_half_widths,
+)
 
 CSV_HEADER = [
     "a1", "a2", "a3", "a4", "a5", "a6", "b1", "b2", "b3", "b4", "b5", "b6",
@@ -49,7 +55,7 @@ CHUNK = 16
 #: nodes for the distance in U (Simpson's rule on an even number of intervals)
 U_NODES = 129
 #: integration tolerance of the strains for the distance in U
-U_RTOL = 1e-8
+U_RTOL = STRAIN_RTOL
 #: b_connect's options here: corrector and integration tolerances of the continuation, and
 #: FREECONF's verdict tolerance at the accepted points (the verdicts agree with b_connect's
 #: defaults, 1e-10 / 1e-9 / 1e-9, on 300 of 300 pairs of the paper's box; 5x faster)
@@ -62,12 +68,12 @@ SAMPLE_BATCH = 1024
 class Box:
     """The sampling box of paper section 6.1: |a1..a3| <= moment_max, |a4..a6| <= force_max."""
 
-    moment_max: float = 2 * np.pi
-    force_max: float = 100.0
+    moment_max: float = PAPER_MOMENT_MAX
+    force_max: float = PAPER_FORCE_MAX
 
     @property
     def high(self) -> np.ndarray:
-        return np.array([self.moment_max] * 3 + [self.force_max] * 3)
+        return box_half_widths(self.moment_max, self.force_max)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.uniform(-self.high, self.high, size=(n, 6))
@@ -145,23 +151,8 @@ def a_connected_early_exit(fc: FreeConf, a, b, resolution: float, chunk: int = 6
 
 
 def strains(rod: Rod, a, n: int = U_NODES, rtol: float = U_RTOL) -> np.ndarray:
-    """(n, 3) strains u = (m1/c1, m2/c2, m3/c3) at n nodes evenly spaced on [0, L].
-
-    Eq. (24) for mu alone (no pose, no verdict), the kernel's dense output at the nodes; the
-    same strains as ``Rod.equilibrium(a, n).strain``, several times faster.
-    """
-    from .mechanics import kernel as k
-
-    u = rod.to_unit(np.asarray(a, dtype=float)[None, :])[0]
-    t = np.linspace(0.0, 1.0, int(n))
-    out = np.empty((int(n), 3))
-    st = k.integrate(u, 1.0 / rod.stiffness, rtol, rtol * 1e-2, 0, t, 0, 3, np.empty(k.NY), out,
-                     np.zeros(4), np.empty(0))
-    if st == k.FAILED:
-        from .errors import IntegrationError
-
-        raise IntegrationError(f"integration failed for a = {np.asarray(a).tolist()}")
-    return out / rod.stiffness / rod.length
+    """(n, 3) strains at n nodes evenly spaced on [0, L] (``Rod.strains``)."""
+    return rod.strains(np.asarray(a, dtype=float), n, rtol)
 
 
 def distance_u(rod: Rod, a, b, n: int = U_NODES) -> float:
@@ -173,22 +164,8 @@ def distance_u(rod: Rod, a, b, n: int = U_NODES) -> float:
 
 
 def centre_lines(rod: Rod, A, n: int, rtol: float = VERDICT_RTOL) -> np.ndarray:
-    """(k, n, 3) centre lines of chart points A (k, 6) at n nodes, in the base frame: eq. (25)
-    without the verdict (FREECONF's positions, ``Rod.shapes``, come with it, at this rtol)."""
-    from .mechanics import kernel as k
-
-    U = rod.to_unit(np.asarray(A, dtype=float).reshape(-1, 6))
-    t = np.linspace(0.0, 1.0, int(n))
-    out = np.empty((len(U), int(n), 3))
-    y_end, info, conj = np.empty(k.NY), np.zeros(4), np.empty(0)
-    ci = 1.0 / rod.stiffness
-    for i, u in enumerate(U):
-        if k.integrate(u, ci, rtol, rtol * 1e-3, k.OPT_POSE, t, k.I_P, k.I_P + 3, y_end, out[i],
-                       info, conj) == k.FAILED:
-            from .errors import IntegrationError
-
-            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
-    return out * rod.length
+    """(k, n, 3) centre lines of chart points A (k, 6) at n nodes (``Rod.centre_lines``)."""
+    return rod.centre_lines(np.asarray(A, dtype=float).reshape(-1, 6), n, rtol)
 
 
 class CollisionFree:

@@ -28,7 +28,8 @@ import numpy as np
 from .collision.sampling import curvature_bound
 from .errors import InvalidInputError
 from .mechanics import Rod
-from .mechanics.rod import CHART_TOL, as_chart_points, points_fast
+from .mechanics.rod import as_chart_points, points_fast
+from .tolerances import CHART_TOL
 
 
 @dataclass(frozen=True)
@@ -82,8 +83,8 @@ class FreeConf:
         A, single = as_chart_points(a)
         if not single:
             raise InvalidInputError("`a` must be one chart point (6,); use check_batch for several")
-        nu = self.rod.abnormal_distance(A[0])
-        if nu <= CHART_TOL:
+        if not self.rod.in_chart(A[0]):
+            nu = self.rod.abnormal_distance(A[0])
             return FreeConfResult(
                 False, None,
                 f"outside the chart: |(u2, u3, u2', u3')(0)| = {nu:.3g} <= {CHART_TOL:g} "

@@ -41,7 +41,7 @@ import scipy
 from scipy.integrate import solve_ivp
 
 import rodplan
-from rodplan.mechanics import kernel as _kernel
+from rodplan.mechanics import _kernel
 
 GOAL_RATIO = 500.0  # baseline / rodplan per single verdict call
 GOAL_BATCH_RATE = 50_000.0  # states per second, one core

@@ -29,21 +29,23 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import IntegrationError, InvalidInputError
-from . import kernel as _k
+from ..tolerances import (
+    ACCURATE_ATOL,
+    ACCURATE_RTOL,
+    CHART_TOL,
+    SCREEN_RTOL,
+    STRAIN_RTOL,
+    TIP_JACOBIAN_RTOL,
+    VERDICT_ATOL,
+    VERDICT_RTOL,
+    pose_atol,
+    verdict_atol,
+)
+from . import _kernel as _k
 from .equilibrium import Equilibrium
 
-CHART_TOL = 1e-5
-
-#: Tolerances of the verdict: the screening pass (a sign change of det J proves instability)
-#: runs at SCREEN_RTOL, the full count with multiplicity at VERDICT_RTOL. Chosen against the
-#: DOP853 reference at rtol 1e-10 (tests/reference.py) over the paper's box: identical
-#: verdicts on 3000 of 3000 samples (c = (1, 1, 1)).
-SCREEN_RTOL = 1e-3
-VERDICT_RTOL = 1e-4
-VERDICT_ATOL = 1e-7
-#: Tolerances of tip poses and equilibria (tip error < 1e-6 against the same reference).
-ACCURATE_RTOL = 1e-10
-ACCURATE_ATOL = 1e-12
+__all__ = ["ACCURATE_ATOL", "ACCURATE_RTOL", "CHART_TOL", "SCREEN_RTOL", "VERDICT_ATOL",
+           "VERDICT_RTOL", "Rod"]
 
 
 def _check_positive_triple(name: str, value) -> np.ndarray:
@@ -134,19 +136,24 @@ class Rod:
     def from_unit(self, A: np.ndarray) -> np.ndarray:
         return A / self._to_unit
 
+    def _nu2(self, a) -> tuple[np.ndarray, bool]:
+        """(nu(a)^2 (k,), was_single), by the kernel's chart test (the only one)."""
+        A, single = as_chart_points(a)
+        nu2 = np.empty(len(A))
+        _k.chart_nu2_batch(self.to_unit(A), self._ci, nu2)
+        return nu2, single
+
     def abnormal_distance(self, a) -> np.ndarray | float:
         """nu(a): distance of a from the abnormal set in unit-rod strain units (module doc)."""
-        A, single = as_chart_points(a)
-        U = self.to_unit(A)
-        c = self.stiffness
-        nu = np.sqrt((U[:, 1] / c[1]) ** 2 + (U[:, 2] / c[2]) ** 2 + (U[:, 5] / c[1]) ** 2
-                     + (U[:, 4] / c[2]) ** 2)
+        nu2, single = self._nu2(a)
+        nu = np.sqrt(nu2)
         return float(nu[0]) if single else nu
 
     def in_chart(self, a) -> np.ndarray | bool:
         """Is a in the chart A (eq. (27)), i.e. abnormal_distance(a) > CHART_TOL?"""
-        nu = self.abnormal_distance(a)
-        return bool(nu > CHART_TOL) if np.ndim(nu) == 0 else nu > CHART_TOL
+        nu2, single = self._nu2(a)
+        inside = nu2 > CHART_TOL * CHART_TOL
+        return bool(inside[0]) if single else inside
 
     # ---- verdicts and tips (batched) ----
     def stability(self, A, rtol: float = VERDICT_RTOL) -> tuple[np.ndarray, np.ndarray]:
@@ -161,7 +168,7 @@ class Rod:
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
         r = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               rtol * 1e-3, SCREEN_RTOL, stable, s_first)
+                               verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
         self._raise_for(A, r)
         return stable, s_first
 
@@ -216,9 +223,7 @@ class Rod:
         A, single = as_chart_points(a)
         if not single:
             raise InvalidInputError(f"`a` must have shape (6,), got shape {np.shape(a)}")
-        n = int(n)
-        if n < 2:
-            raise InvalidInputError(f"`n` must be >= 2, got {n}")
+        n = self._node_count(n)
         a_phys = A[0].copy()
         u0 = self.to_unit(A)[0]
         t_nodes = np.linspace(0.0, 1.0, n)
@@ -229,8 +234,8 @@ class Rod:
         in_chart = self.in_chart(a_phys)
         # on the abnormal set J(t) is singular for every t: the shape, but no verdict
         opts = _k.OPT_POSE | (_k.OPT_VERDICT | _k.OPT_FULL | _k.OPT_LOCATE if in_chart else 0)
-        st = _k.integrate(u0, self._ci, rtol, rtol * 1e-2, opts, t_nodes, 0, _k.NY, y_end, y_out,
-                          info, conj)
+        st = _k.integrate(u0, self._ci, rtol, pose_atol(rtol), opts, t_nodes, 0, _k.NY, y_end,
+                          y_out, info, conj)
         if st == _k.FAILED:
             raise IntegrationError(f"integration failed for a = {a_phys.tolist()}")
         L = self.length
@@ -247,8 +252,8 @@ class Rod:
         mu_unit = y_out[:, :6]
         mu = mu_unit / self._to_unit
         strain = mu_unit[:, :3] * self._ci / L
-        J_unit = y_end[_k.I_J:_k.I_J + 36].reshape(6, 6)
-        J = (np.array([1, 1, 1, L, L, L])[:, None] * J_unit) * self._to_unit[None, :]
+        J = np.empty((6, 6))
+        _k.jacobian_to_physical(y_end, L, J)
         # energy: 1/2 int c.u^2 dt = h - int f1 dt, and int f1 dt = f_world . p(1) because
         # the force in the world frame is constant (eq. (24)) and p' = R e1 (eq. (25)).
         h = 0.5 * np.sum(u0[:3] ** 2 * self._ci) + u0[3]
@@ -258,33 +263,77 @@ class Rod:
             frames=frames, mu=mu, strain=strain, energy=float(energy), conjugate_points=conj_s,
         )
 
-    def tip_and_jacobian(self, A, rtol: float = 1e-9):
+    def tip_and_jacobian(self, A, rtol: float = TIP_JACOBIAN_RTOL, verdict: bool = True):
         """Verdict, tip b and body Jacobian J(1) for (k, 6) points in one pass (no nodes).
 
-        Returns (stable (k,), tips (k, 4, 4), J (k, 6, 6)); tips and J are NaN where unstable.
+        Returns (ok (k,), tips (k, 4, 4), J (k, 6, 6)); tips and J are NaN where not ok.
         For Newton's method on tip(a) = b and the B-connection of paper section 5.5.
+
+        verdict True: ok means stable (Theorem 7 at ``rtol``, after the screening pass); an
+        integration failure or a non-finite point raises. verdict False: no stability verdict
+        (the conjugate-point count is most of the cost; for the continuation's iterates, which
+        decide stability only where they stop): ok means in the chart and integrated, False
+        also where the integration failed or a is not finite (no error), and the tips'
+        rotation blocks are as integrated (orthonormal to about ``rtol``), not projected onto
+        SO(3).
+        """
+        A = as_chart_points(A)[0] if verdict else points_fast(A)
+        k = len(A)
+        T = np.empty((k, 4, 4))
+        J = np.empty((k, 6, 6))
+        st = np.empty(k, np.int64)
+        _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                              pose_atol(rtol), verdict, T, J, st)
+        ok = st == _k.STABLE
+        if verdict:
+            if np.any(st == _k.FAILED):
+                i = int(np.argmax(st == _k.FAILED))
+                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+            if np.any(ok):
+                T[ok, :3, :3] = _orthonormalize(T[ok, :3, :3])
+        return ok, T, J
+
+    def strains(self, A, n: int, rtol: float = STRAIN_RTOL) -> np.ndarray:
+        """Strains u = (m1/c1, m2/c2, m3/c3) at n nodes evenly spaced on [0, L]: (n, 3) for a
+        (6,) point, (k, n, 3) for (k, 6) points.
+
+        Eq. (24) for mu alone (no pose, no verdict), the dense output at the nodes: the
+        strains of ``Rod.equilibrium(a, n).strain``, several times faster.
+        """
+        A, single = as_chart_points(A)
+        n = self._node_count(n)
+        t = np.linspace(0.0, 1.0, n)
+        out = np.empty((len(A), n, 3))
+        y_end, info, conj = np.empty(_k.NY), np.zeros(4), np.empty(0)
+        for i, u in enumerate(self.to_unit(A)):
+            if _k.integrate(u, self._ci, rtol, pose_atol(rtol), 0, t, 0, 3, y_end, out[i], info,
+                            conj) == _k.FAILED:
+                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+        out = out / self.stiffness / self.length
+        return out[0] if single else out
+
+    def centre_lines(self, A, n: int, rtol: float = VERDICT_RTOL) -> np.ndarray:
+        """(k, n, 3) centre lines of chart points A (k, 6) at n nodes evenly spaced in s, in the
+        base frame: eq. (25) without the verdict (``Rod.shapes`` gives them with it, at the
+        same default rtol).
         """
         A, _ = as_chart_points(A)
-        U = self.to_unit(A)
-        k = len(A)
-        R = np.full((k, 3, 3), np.nan)
-        p = np.full((k, 3), np.nan)
-        J = np.full((k, 6, 6), np.nan)
-        st = np.empty(k, np.int64)
-        _k.tip_jacobian_batch(U, self._ci, CHART_TOL, rtol, rtol * 1e-2, R, p, J, st)
-        if np.any(st == _k.FAILED):
-            i = int(np.argmax(st == _k.FAILED))
-            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
-        stable = (st == _k.STABLE) & self.in_chart(A)
-        T = np.full((k, 4, 4), np.nan)
-        T[stable] = 0.0
-        T[stable, :3, :3] = _orthonormalize(R[stable]) if np.any(stable) else R[stable]
-        T[stable, :3, 3] = p[stable] * self.length
-        T[stable, 3, 3] = 1.0
-        L = self.length
-        J = (np.array([1, 1, 1, L, L, L])[None, :, None] * J) * self._to_unit[None, None, :]
-        J[~stable] = np.nan
-        return stable, T, J
+        n = self._node_count(n)
+        t = np.linspace(0.0, 1.0, n)
+        out = np.empty((len(A), n, 3))
+        y_end, info, conj = np.empty(_k.NY), np.zeros(4), np.empty(0)
+        for i, u in enumerate(self.to_unit(A)):
+            if _k.integrate(u, self._ci, rtol, verdict_atol(rtol), _k.OPT_POSE, t, _k.I_P,
+                            _k.I_P + 3, y_end, out[i], info, conj) == _k.FAILED:
+                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+        return out * self.length
+
+    @staticmethod
+    def _node_count(n) -> int:
+        n = int(n)
+        if n < 2:
+            raise InvalidInputError(f"`n` must be >= 2, got {n}")
+        return n
 
     def equilibria_at(self, tip, count: int = 8, rng=None) -> np.ndarray:
         """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count.
@@ -298,7 +347,7 @@ class Rod:
     def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
 
-        ``screen=False`` skips the loose screening pass of the verdict (kernel.verdict): the
+        ``screen=False`` skips the loose screening pass of the verdict (module _kernel): the
         verdicts are the same, decided by the full count alone, which is faster where most
         points are stable (along a motion between two valid states) and slower where most are
         not (uniform samples of the box).
@@ -318,7 +367,7 @@ class Rod:
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
         r = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               rtol * 1e-3, SCREEN_RTOL if screen else 0.0, t_nodes, stable,
+                               verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, stable,
                                s_first, tips, pos)
         self._raise_for(A, r)
         return stable, s_first, tips, pos

@@ -1290,9 +1290,17 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
 
 @_jit
 def chart_nu2(a, ci):
-    """nu^2 of rod.py's chart test for a unit-rod point: |(u2, u3, u2', u3')(0)|^2."""
+    """nu^2 of the chart test (rod.py) for a unit-rod point: |(u2, u3, u2', u3')(0)|^2; a is
+    in the chart iff nu^2 > chart_tol^2. The only implementation of the test."""
     return ((a[1] * ci[1]) ** 2 + (a[2] * ci[2]) ** 2 + (a[5] * ci[1]) ** 2
             + (a[4] * ci[2]) ** 2)
+
+
+@_jit
+def chart_nu2_batch(U, ci, out):
+    """out[k] = chart_nu2(U[k], ci) for unit-rod points U (k, 6)."""
+    for k in range(U.shape[0]):
+        out[k] = chart_nu2(U[k], ci)
 
 
 @_jit
@@ -1416,33 +1424,62 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
 
 
 @_jit
-def tip_jacobian_batch(A, ci, chart_tol, rtol, atol, out_R, out_p, out_J, status):
-    """Verdict, tip pose q(1) and J(1) for each row of A in one pass (Newton, continuation).
+def jacobian_to_physical(y, length, out):
+    """J(1) of a rod of the given length from the unit rod's state y (rod.py's module
+    docstring): out = diag(1, 1, 1, L, L, L) J_unit diag(L, L, L, L^2, L^2, L^2)."""
+    for i in range(6):
+        r = 1.0 if i < 3 else length
+        for j in range(6):
+            c = length if j < 3 else length * length
+            out[i, j] = (r * y[I_J + 6 * i + j]) * c
 
-    status[k] as in integrate; the tip and J are filled only where STABLE.
+
+@_jit
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tips, jac, status):
+    """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
+    (Newton, continuation), with the verdict or (``verdict`` False) without it: unit scaling
+    (a * scale), the chart test, the integration, and the tips and J scaled back.
+
+    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
+    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
+    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
     """
     no_conj = np.empty(0)
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
     info = np.zeros(4)
+    u = np.empty(6)
     for k in range(A.shape[0]):
-        if chart_nu2(A[k], ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
+        for i in range(4):
+            for j in range(4):
+                tips[k, i, j] = np.nan
+        for i in range(6):
+            for j in range(6):
+                jac[k, i, j] = np.nan
+        for i in range(6):
+            u[i] = A[k, i] * scale[i]
+        if chart_nu2(u, ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
             status[k] = UNSTABLE
             continue
-        st = integrate(A[k], ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1, y_end,
-                       y_out, info, no_conj)
-        if st != UNSTABLE:
-            st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
-                           y_out, info, no_conj)
+        if verdict:
+            st = integrate(u, ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1,
+                           y_end, y_out, info, no_conj)
+            if st != UNSTABLE:
+                st = integrate(u, ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
+                               y_out, info, no_conj)
+        else:
+            st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
+                           no_conj)
         status[k] = st
         if st == STABLE:
             for i in range(3):
                 for j in range(3):
-                    out_R[k, i, j] = y_end[I_R + 3 * i + j]
-                out_p[k, i] = y_end[I_P + i]
-            for i in range(36):
-                out_J[k, i // 6, i % 6] = y_end[I_J + i]
+                    tips[k, i, j] = y_end[I_R + 3 * i + j]
+                tips[k, i, 3] = y_end[I_P + i] * length
+                tips[k, 3, i] = 0.0
+            tips[k, 3, 3] = 1.0
+            jacobian_to_physical(y_end, length, jac[k])
 
 
 @_jit
