@@ -33,6 +33,7 @@ from ..tolerances import (
     ACCURATE_ATOL,
     ACCURATE_RTOL,
     CHART_TOL,
+    SCREEN_ATOL,
     SCREEN_RTOL,
     STRAIN_RTOL,
     TIP_JACOBIAN_RTOL,
@@ -165,18 +166,22 @@ class Rod:
         """
         A = points_fast(A)
         k = len(A)
-        stable = np.empty(k, dtype=bool)
+        status = np.zeros(k, np.int64)
         s_first = np.empty(k)
-        r = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
-        self._raise_for(A, r)
-        return stable, s_first
+        _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                           verdict_atol(rtol), SCREEN_RTOL, SCREEN_ATOL, status, s_first)
+        self._raise_for(A, status)
+        return status == _k.STABLE, s_first
 
-    def _raise_for(self, A: np.ndarray, r: int) -> None:
-        if r <= -2:
+    @staticmethod
+    def _raise_for(A: np.ndarray, status: np.ndarray) -> None:
+        """Raise for the kernel's NOT_FINITE (naming the entry) or FAILED statuses."""
+        if np.any(status == _k.NOT_FINITE):
             as_chart_points(A)  # raises, naming the non-finite entry
-        if r >= 0:
-            raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
+        failed = status == _k.FAILED
+        if np.any(failed):
+            i = int(np.argmax(failed))
+            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
 
     def is_stable(self, A) -> np.ndarray | bool:
         """Theorem 7 for a (6,) point (bool) or (k, 6) points (bool array); no collision test.
@@ -189,13 +194,13 @@ class Rod:
                 arr = np.asarray(A, dtype=float)
             except (TypeError, ValueError):
                 raise InvalidInputError(f"`a` must be an array of 6 numbers, got {A!r}") from None
-            r = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
-                                 VERDICT_ATOL, SCREEN_RTOL)
-            if r >= 0:
-                return r == 1
-            if r == -2:
-                as_chart_points(arr)  # raises with the offending entry
-            raise IntegrationError(f"integration failed for a = {arr.tolist()}")
+            st = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
+                                  VERDICT_ATOL, SCREEN_RTOL, SCREEN_ATOL)
+            if st == _k.STABLE:
+                return True
+            if st == _k.UNSTABLE or st == _k.OUTSIDE:
+                return False
+            self._raise_for(arr[None, :], np.array([st]))
         stable, _ = self.stability(A)
         return stable
 
@@ -208,9 +213,7 @@ class Rod:
         p = np.empty((k, 3))
         st = np.empty(k, np.int64)
         _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st)
-        if np.any(st == _k.FAILED):
-            i = int(np.argmax(st == _k.FAILED))
-            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+        self._raise_for(A, st)
         T = np.zeros((k, 4, 4))
         T[:, :3, :3] = _orthonormalize(R)
         T[:, :3, 3] = p * self.length
@@ -283,12 +286,10 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), verdict, T, J, st)
+                              pose_atol(rtol), SCREEN_RTOL, SCREEN_ATOL, verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
-            if np.any(st == _k.FAILED):
-                i = int(np.argmax(st == _k.FAILED))
-                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+            self._raise_for(A, st)
             if np.any(ok):
                 T[ok, :3, :3] = _orthonormalize(T[ok, :3, :3])
         return ok, T, J
@@ -338,7 +339,8 @@ class Rod:
     def equilibria_at(self, tip, count: int = 8, rng=None) -> np.ndarray:
         """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count.
 
-        Newton's method on tip(a) = b with J(1), from many starting points (CONTRACT section 6).
+        Newton's method on tip(a) = b with J(1), from many starting points (module
+        equilibria).
         """
         from .equilibria import equilibria_at
 
@@ -362,15 +364,15 @@ class Rod:
         if t_nodes is None:
             t_nodes = self._nodes.setdefault(n, np.linspace(0.0, 1.0, n))
         k = len(A)
-        stable = np.empty(k, dtype=bool)
+        status = np.zeros(k, np.int64)
         s_first = np.empty(k)
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
-        r = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, stable,
-                               s_first, tips, pos)
-        self._raise_for(A, r)
-        return stable, s_first, tips, pos
+        _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                           verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, SCREEN_ATOL,
+                           t_nodes, status, s_first, tips, pos)
+        self._raise_for(A, status)
+        return status == _k.STABLE, s_first, tips, pos
 
 
 def _orthonormalize(R: np.ndarray) -> np.ndarray:
