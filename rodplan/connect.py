@@ -28,10 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import InvalidInputError
-from .lie import se3_inverse, so3_log
+from .lie import body_residual, hat3, line_coordinates, se3_inverse
 from .mechanics import Rod
 from .tolerances import (
     B_GOAL_TOL,
@@ -70,12 +69,8 @@ class BConnection:
 
 def b_line(b_start: np.ndarray, b_goal: np.ndarray):
     """The straight line in B of section 5.5: (w, theta, v) and a function s -> beta(s)."""
-    D = se3_inverse(b_start) @ b_goal
-    rv = so3_log(D[:3, :3])
-    theta = float(np.linalg.norm(rv))
-    w = rv / theta if theta > 0.0 else np.zeros(3)
-    v = D[:3, 3].copy()
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    w, theta, v = line_coordinates(se3_inverse(b_start) @ b_goal)
+    W = hat3(w)
     W2 = W @ W
 
     def rot(s: float) -> np.ndarray:  # exp(s theta w^), Rodrigues' formula (|w| = 1 or 0)
@@ -99,27 +94,6 @@ def distance_b(b_start: np.ndarray, b_goal: np.ndarray) -> float:
     return float(np.sqrt(theta * theta + v @ v))
 
 
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of a 3x3 rotation (scipy's ``as_rotvec`` near theta = pi, a closed form
-    elsewhere: w theta = theta / (2 sin theta) vee(R - R^T))."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if c > 1.0 - 1e-8:  # theta < ~1.4e-4: theta / sin(theta) = 1 + theta^2 / 6 + ...
-        return v * (1.0 + (v @ v) / 6.0)
-    if c < -0.99:  # near pi the closed form loses accuracy
-        return Rotation.from_matrix(R).as_rotvec()
-    theta = np.arccos(c)
-    return v * (theta / np.sin(theta))
-
-
-def _residual(tip: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """vee(log(tip^-1 target)) with the rotation and translation parts of the SE(3) log
-    replaced by (rotation vector, translation in the tip frame): zero iff tip = target, and
-    its derivative along J(1) is the identity at the solution."""
-    Rt = tip[:3, :3].T
-    return np.concatenate([_rotvec(Rt @ target[:3, :3]), Rt @ (target[:3, 3] - tip[:3, 3])])
-
-
 def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float = NEWTON_TOL):
     """Newton's method on tip(a) = target from a0 with J(1).
 
@@ -132,13 +106,13 @@ def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float =
         stable, T, J = rod.tip_and_jacobian(a[None, :])
         if not stable[0]:
             return a, False, False, T[0], J[0]
-        r = _residual(T[0], target)
+        r = body_residual(target, T[0])
         if np.linalg.norm(r) < tol:
             return a, True, True, T[0], J[0]
         if it == max_iter:
             break
         try:
-            a = a + np.linalg.solve(J[0], r)
+            a = a - np.linalg.solve(J[0], r)
         except np.linalg.LinAlgError:
             break
     return a, False, True, T[0], J[0]
@@ -173,7 +147,7 @@ def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_
         if ev is None:
             return None
         T, J = ev
-        r = _residual(T, target)
+        r = body_residual(target, T)
         nr = float(np.sqrt(r[:3] @ r[:3] + (r[3:] @ r[3:]) / (L * L)))
         if nr < tol:
             return a, T, J
@@ -181,7 +155,7 @@ def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_
             return None
         prev = nr
         try:
-            a = a + np.linalg.solve(J, r)
+            a = a - np.linalg.solve(J, r)
         except np.linalg.LinAlgError:
             return None
     return None

@@ -1,7 +1,8 @@
-"""SO(3) and SE(3): hat, vee, exponentials, logarithms, quaternions (scalar-last x, y, z, w).
+"""SO(3) and SE(3): hat, vee, logarithms, the body residual, poses from quaternions
+(scalar-last x, y, z, w). The one module of these helpers in rodplan.
 
 Twists are ordered (rotation x, y, z, translation x, y, z), as the chart a and the body
-Jacobian J(1) are (CONTRACT section 2). Functions accept leading batch axes where noted.
+Jacobian J(1) are. Functions accept leading batch axes where noted.
 """
 
 from __future__ import annotations
@@ -31,32 +32,46 @@ def vee3(W: np.ndarray) -> np.ndarray:
     )
 
 
-def hat6(xi: np.ndarray) -> np.ndarray:
-    """(..., 6) twist (w, v) -> (..., 4, 4) element of se(3)."""
-    xi = np.asarray(xi, dtype=float)
-    out = np.zeros(xi.shape[:-1] + (4, 4))
-    out[..., :3, :3] = hat3(xi[..., :3])
-    out[..., :3, 3] = xi[..., 3:]
-    return out
-
-
 def vee6(X: np.ndarray) -> np.ndarray:
     """(..., 4, 4) element of se(3) -> (..., 6) twist (w, v)."""
     X = np.asarray(X, dtype=float)
     return np.concatenate([vee3(X[..., :3, :3]), X[..., :3, 3]], axis=-1)
 
 
-def so3_exp(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula, (..., 3) -> (..., 3, 3)."""
-    return Rotation.from_rotvec(np.asarray(w, dtype=float).reshape(-1, 3)).as_matrix().reshape(
-        np.shape(w)[:-1] + (3, 3)
-    )
-
-
 def so3_log(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation -> (..., 3) rotation vector w*theta with theta in [0, pi]."""
     R = np.asarray(R, dtype=float)
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))
+
+
+def so3_log_one(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of one (3, 3) rotation, fast for inner loops (Newton's method): a closed
+    form, w theta = theta / (2 sin theta) vee(R - R^T), with its series near theta = 0 and
+    :func:`so3_log` near theta = pi (where the closed form loses accuracy)."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if c > 1.0 - 1e-8:  # theta < ~1.4e-4: theta / sin(theta) = 1 + theta^2 / 6 + ...
+        return v * (1.0 + (v @ v) / 6.0)
+    if c < -0.99:
+        return Rotation.from_matrix(R).as_rotvec()
+    theta = np.arccos(c)
+    return v * (theta / np.sin(theta))
+
+
+def body_residual(target: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """r = (rotation vector of R_E, p_E) with E = target^-1 T: (6,) for one pose T (4, 4),
+    (k, 6) for poses (k, 4, 4).
+
+    Zero iff T = target; for T = tip(a) its derivative is dr = diag(Jr^-1, R_E) J(1) da, J(1)
+    the body Jacobian (column j = vee(tip^-1 d tip / d a_j)), so exactly J(1) da at the
+    solution: Newton's step is da = -J(1)^-1 r. One pose uses :func:`so3_log_one`.
+    """
+    Rt = target[:3, :3].T
+    if T.ndim == 2:
+        return np.concatenate([so3_log_one(Rt @ T[:3, :3]), Rt @ (T[:3, 3] - target[:3, 3])])
+    RE = np.einsum("ij,kjl->kil", Rt, T[:, :3, :3])
+    pE = np.einsum("ij,kj->ki", Rt, T[:, :3, 3] - target[:3, 3])
+    return np.concatenate([Rotation.from_matrix(RE).as_rotvec(), pE], axis=1)
 
 
 def se3_inverse(T: np.ndarray) -> np.ndarray:
@@ -80,6 +95,12 @@ def se3_from_rotation_translation(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return T
 
 
+def pose_from_quaternion(position, quaternion_xyzw) -> np.ndarray:
+    """(3,), (4,) scalar-last quaternion -> (4, 4), without checks (scipy normalises q)."""
+    return se3_from_rotation_translation(Rotation.from_quat(quaternion_xyzw).as_matrix(),
+                                         position)
+
+
 def pose_from_position_quaternion(position, quaternion_xyzw) -> np.ndarray:
     """(3,), (4,) scalar-last quaternion -> (4, 4). The quaternion must have unit norm (1e-6)."""
     q = np.asarray(quaternion_xyzw, dtype=float)
@@ -92,7 +113,7 @@ def pose_from_position_quaternion(position, quaternion_xyzw) -> np.ndarray:
         raise InvalidInputError(f"quaternion must have unit norm, got norm {np.linalg.norm(q):.6g}")
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InvalidInputError(f"position must be 3 finite numbers, got {p.tolist()}")
-    return se3_from_rotation_translation(Rotation.from_quat(q).as_matrix(), p)
+    return pose_from_quaternion(p, q)
 
 
 def quaternion_xyzw_from_rotation(R: np.ndarray) -> np.ndarray:
@@ -103,12 +124,12 @@ def quaternion_xyzw_from_rotation(R: np.ndarray) -> np.ndarray:
     return q.reshape(R.shape[:-2] + (4,))
 
 
-def se3_log(T: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """Exponential coordinates of paper section 5.5: T = [exp(w^ theta), v; 0, 1].
+def line_coordinates(T: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """The straight line in B of paper section 5.5: T = [exp(w^ theta), v; 0, 1].
 
-    Returns (w, theta, v) with |w| = 1 (w = 0 when R = I) and theta in [0, pi]. Note v is the
-    translation itself, as in the paper's beta(s) = b [exp(s w^ theta), s v; 0, 1], not the
-    translational part of the SE(3) logarithm.
+    Returns (w, theta, v) with |w| = 1 (w = 0 when R = I) and theta in [0, pi]. v is the
+    translation itself, as in the paper's beta(s) = b [exp(s w^ theta), s v; 0, 1] (not the
+    translational part of the SE(3) logarithm).
     """
     T = np.asarray(T, dtype=float)
     rv = so3_log(T[:3, :3])

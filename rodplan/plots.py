@@ -101,12 +101,9 @@ def _mpl():
 
 
 def _pose_from_tum(row: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
+    from .lie import pose_from_quaternion
 
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(row[3:7]).as_matrix()
-    T[:3, 3] = row[:3]
-    return T
+    return pose_from_quaternion(row[:3], row[3:7])
 
 
 def _scene_limits(out: PlanOutput) -> tuple[np.ndarray, float]:

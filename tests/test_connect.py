@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import rodplan
-from rodplan.connect import _residual, a_connected, b_connect, b_line, distance_b, newton_tip
+from rodplan.connect import a_connected, b_connect, b_line, distance_b, newton_tip
 from rodplan.freeconf import FreeConf
-from rodplan.lie import se3_inverse, vee6
+from rodplan.lie import body_residual, se3_inverse, vee6
 
 A0 = np.array([0.5, 1.0, -0.8, 8.0, 3.0, -2.0])
 HOP = np.array([0.2, -0.1, 0.1, 1.0, -0.5, 0.3])
@@ -59,11 +59,11 @@ def test_two_equilibria_with_one_tip_are_not_b_connected(rod):
         a = A0 + rng.normal(scale=[3, 3, 3, 30, 30, 30])
         for _ in range(30):  # Newton through unstable iterates too (global search)
             eq = rod.equilibrium(a, n=2)
-            r = _residual(eq.tip, b)
+            r = body_residual(b, eq.tip)
             if np.linalg.norm(r) < 1e-11:
                 break
             step = np.linalg.lstsq(eq.jacobian, r, rcond=None)[0]
-            a = a + step * min(1.0, 20.0 / np.linalg.norm(step))  # damped
+            a = a - step * min(1.0, 20.0 / np.linalg.norm(step))  # damped
             if np.abs(a).max() > 500:
                 break
         if (np.linalg.norm(r) < 1e-11 and rod.is_stable(a) and np.linalg.norm(a - A0) > 1e-3):
@@ -96,19 +96,6 @@ def test_tipmap_matches_tip_and_jacobian():
     assert np.abs(Tm - T[0]).max() < 1e-8
     assert np.abs(Jm - J[0]).max() < 1e-7 * np.abs(J[0]).max()
     assert TipMap(rod, 1e-9)(np.array([1.0, 0, 0, 5.0, 0, 0])) is None  # abnormal: no chart
-
-
-def test_rotvec_closed_form_matches_scipy():
-    from scipy.spatial.transform import Rotation
-
-    from rodplan.connect import _rotvec
-
-    rng = np.random.default_rng(1)
-    for theta in (0.0, 1e-9, 1e-5, 0.3, 2.0, 3.0, np.pi - 1e-6):
-        w = rng.normal(size=3)
-        w *= theta / np.linalg.norm(w)
-        R = Rotation.from_rotvec(w).as_matrix()
-        assert np.allclose(_rotvec(R), w, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

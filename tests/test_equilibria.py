@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from rodplan import InvalidInputError, Rod
-from rodplan.mechanics.equilibria import TIP_TOL, _levenberg_marquardt, body_residual
+from rodplan.lie import body_residual
+from rodplan.mechanics.equilibria import TIP_TOL, _levenberg_marquardt
 from rodplan.problem import load_problem
 
 CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")

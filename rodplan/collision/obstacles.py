@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError, ProblemError
+from ..lie import pose_from_quaternion
 from . import geometry as _g
 from .meshes import check_mesh, is_closed, load_mesh_file
 
@@ -188,10 +188,7 @@ def pose_from_spec(spec: dict, where: str, *, position_required: bool = True) ->
             f"{where}.quaternion: must have unit norm (x, y, z, w), got {q.tolist()} "
             f"with norm {norm:.6g}"
         )
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(q / norm).as_matrix()
-    T[:3, 3] = p
-    return T
+    return pose_from_quaternion(p, q / norm)
 
 
 def _box(spec, where, base_dir):

@@ -1,4 +1,4 @@
-"""Equilibria with a given tip pose: solve tip(a) = b for a, from many starts (CONTRACT 6).
+"""Equilibria with a given tip pose: solve tip(a) = b for a, from many starts.
 
 The map a -> b = tip(a) is a local diffeomorphism on the stable set (paper Theorem 8), and a
 given b has several stable preimages (paper Figs. 1 and 8). They are found by
@@ -19,9 +19,9 @@ solutions closer than ``MERGE_TOL`` (relative) are merged; each returned a has a
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
+from ..lie import body_residual
 from ..tolerances import ACCURATE_RTOL, MERGE_TOL, TIP_TOL, paper_box
 
 __all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_at"]
@@ -29,14 +29,6 @@ __all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_a
 STARTS_PER_ROUND = 48
 MAX_ROUNDS = 4
 MAX_ITER = 60
-
-
-def body_residual(target: np.ndarray, tips: np.ndarray) -> np.ndarray:
-    """(k, 6) r = (rotation vector of R_E, p_E) with E = target^-1 tip, for tips (k, 4, 4)."""
-    Rt = target[:3, :3].T
-    RE = np.einsum("ij,kjl->kil", Rt, tips[:, :3, :3])
-    pE = np.einsum("ij,kj->ki", Rt, tips[:, :3, 3] - target[:3, 3])
-    return np.concatenate([Rotation.from_matrix(RE).as_rotvec(), pE], axis=1)
 
 
 def default_box(rod) -> np.ndarray:
