@@ -25,6 +25,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -344,12 +345,42 @@ def a_line(a_start, a_goal, n: int) -> np.ndarray:
     return np.asarray(a_start, float)[None, :] * (1 - s) + np.asarray(a_goal, float)[None, :] * s
 
 
+def line_points(a_start, a_goal, resolution: float) -> np.ndarray:
+    """The tested points of the straight line in the chart (the A-connection): a_start +
+    (j / n) (a_goal - a_start), j = 0..n, n = max(1, ceil(|a_goal - a_start| / resolution)),
+    so consecutive points are at most ``resolution`` apart; (n + 1, 6), both ends included.
+    Every test of a straight line in A (the planner's motion validator, the experiment, the
+    configs) tests these points."""
+    a_start = np.asarray(a_start, float)
+    a_goal = np.asarray(a_goal, float)
+    n = max(1, math.ceil(float(np.linalg.norm(a_goal - a_start)) / resolution))
+    return a_line(a_start, a_goal, n + 1)
+
+
+def line_valid(check, a_start, a_goal, resolution: float, *, ends: bool = True,
+               chunk: int | None = None) -> bool:
+    """Is the straight line from a_start to a_goal valid (A-connected) at the points of
+    :func:`line_points`?
+
+    check: (k, 6) -> ok (k,). ends False leaves out the two end points (known to be valid).
+    chunk: test the points in order, ``chunk`` at a time, stopping at the first invalid one
+    (None: all in one batch).
+    """
+    P = line_points(a_start, a_goal, resolution)
+    if not ends:
+        P = P[1:-1]
+    if chunk is None:
+        return bool(np.all(check(P)))
+    for i in range(0, len(P), chunk):
+        if not np.all(check(P[i:i + chunk])):
+            return False
+    return True
+
+
 def a_connected(check_batch, a_start, a_goal, resolution: float) -> bool:
-    """Is the straight line valid at points no farther apart than ``resolution`` in the chart?
+    """Is the straight line valid at points no farther apart than ``resolution`` in the chart
+    (:func:`line_valid`, both ends included)?
 
     check_batch: (k, 6) -> (ok (k,), tips), e.g. ``FreeConf.check_batch``.
     """
-    d = float(np.linalg.norm(np.asarray(a_goal, float) - np.asarray(a_start, float)))
-    n = max(2, int(np.ceil(d / resolution)) + 1)
-    ok, _ = check_batch(a_line(a_start, a_goal, n))
-    return bool(np.all(ok))
+    return line_valid(lambda P: check_batch(P)[0], a_start, a_goal, resolution)

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .connect import a_line, b_connect, default_resolution, distance_b
+from .connect import b_connect, default_resolution, distance_b, line_valid
 from .errors import InvalidInputError
 from .freeconf import FreeConf
 from .mechanics import Rod
@@ -137,17 +137,11 @@ def sample_valid(fc: FreeConf, box: Box, n: int, rng: np.random.Generator,
 
 
 def a_connected_early_exit(fc: FreeConf, a, b, resolution: float, chunk: int = 64) -> bool:
-    """A-connection of two valid points: the straight line's points no farther apart than
-    ``resolution`` (end points excluded, they are valid), checked in order from a in chunks,
-    stopping at the first invalid one."""
-    d = float(np.linalg.norm(np.asarray(b) - np.asarray(a)))
-    n = max(2, int(np.ceil(d / resolution)) + 1)
-    line = a_line(a, b, n)[1:-1]
-    for i in range(0, len(line), chunk):
-        ok, _ = fc.check_batch(line[i:i + chunk])
-        if not np.all(ok):
-            return False
-    return True
+    """A-connection of two valid points: the straight line's points (``connect.line_points``,
+    end points excluded, they are valid), checked in order from a in chunks, stopping at the
+    first invalid one."""
+    return line_valid(lambda P: fc.check_batch(P)[0], a, b, resolution, ends=False,
+                      chunk=chunk)
 
 
 def strains(rod: Rod, a, n: int = U_NODES, rtol: float = U_RTOL) -> np.ndarray:

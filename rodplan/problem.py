@@ -24,10 +24,11 @@ import yaml
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
+from .motion import LOCAL_CONNECTIONS as _STRATEGIES
 from .tolerances import RECHECK_RTOL, box_half_widths
 
 #: local connection strategies (paper section 5.5): straight lines in the chart A, or in B
-LOCAL_CONNECTIONS = ("A", "B")
+LOCAL_CONNECTIONS = tuple(_STRATEGIES)
 DEFAULT_PLANNER = "PRM"
 DEFAULT_TIME_LIMIT = 10.0
 #: seeds must fit OMPL's 32-bit seed (plan() passes seed + 1, as OMPL ignores 0)

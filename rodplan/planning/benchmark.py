@@ -38,9 +38,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..motion import LOCAL_CONNECTIONS
 from ..problem import Problem
 from ._ompl import og, ot
-from .bconnection import densify_b
 from .registry import VALID_MILESTONES, make_planner, planner_class
 from .solve import _Run, seed_rngs
 from .space import make_state, path_to_array
@@ -209,8 +209,9 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
     res = default_resolution(problem.rod) if resolution is None else float(resolution)
     if not (res > 0 and math.isfinite(res)):
         raise InvalidInputError(f"`resolution` must be a finite number > 0, got {resolution!r}")
-    b_connection = problem.local_connection == "B"
-    simplify = bool(simplify) and not b_connection
+    # OMPL's simplifySolution shortcuts by interpolating along segments: straight lines in A only
+    strategy = LOCAL_CONNECTIONS[problem.local_connection]
+    simplify = bool(simplify) and strategy.interpolating_shortcuts
     out = BenchmarkResult(log="", planners=planners, runs_per_planner=int(runs),
                           time_limit=limit, seed=int(seed), simplify=simplify,
                           local_connection=problem.local_connection, resolution=res)
@@ -314,11 +315,7 @@ def _record(problem, run, books, ss, props) -> None:
     props["valid segment fraction REAL"] = _num(books.valid_fraction())
     if ss.haveSolutionPath():
         W = path_to_array(ss.getSolutionPath())
-        if problem.local_connection == "B":
-            A, _, why = densify_b(run.checker, problem.rod, W)
-            length = math.nan if why else float(np.linalg.norm(np.diff(A, axis=0), axis=1).sum())
-        else:
-            length = float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
+        length = run.strategy.path_length_a(run.checker, problem.rod, W)
         props["path length in A REAL"] = _num(length)
 
 

@@ -5,8 +5,8 @@ Pipeline (paper section 6.1):
 1. Seeds: OMPL's RNG (``ou.RNG.setSeed``, before any OMPL object of the run exists) and the
    numpy Generator of the valid-state sampler. OMPL ignores seed 0, so it is given seed + 1.
 2. The space (6-D box), FREECONF as the state validity checker, the motion validator of the
-   problem's ``local_connection`` (A: the straight line in the chart, :mod:`.validity`; B: the
-   straight line in B, :mod:`.bconnection`), the batched valid-state sampler.
+   problem's ``local_connection`` (``rodplan.motion.LOCAL_CONNECTIONS``: A, the straight line
+   in the chart, or B, the straight line in B), the batched valid-state sampler.
 3. One planning query per leg (start -> via[0] -> ... -> goal); the time limit is shared: each
    leg gets the time left divided by the legs left. A leg that is not solved exactly ends the
    plan there.
@@ -37,20 +37,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..motion import LOCAL_CONNECTIONS, Checker, densify
 from ..problem import SEED_MAX, Problem
 from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
-from .bconnection import BConnectionMotion, densify_b
 from .registry import VALID_MILESTONES, make_planner
 from .space import make_space, make_state, path_to_array
 from .validity import (
     BatchValidStateSampler,
-    Checker,
+    LocalMotion,
     StateValidity,
-    StraightLineMotion,
     ValidUniformStateSampler,
     default_resolution,
 )
+
+__all__ = ["PlanResult", "arclength", "densify", "plan", "recheck", "seed_rngs"]
 
 #: nodes of the centre lines written out (at least; more if FREECONF used more)
 SHAPE_NODES = 51
@@ -135,11 +136,8 @@ class _Run:
         self.space = make_space(problem.moment_max, problem.force_max)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker)
-        self.local_connection = problem.local_connection
-        if problem.local_connection == "B":
-            self.motion = BConnectionMotion(self.si, self.checker, problem.rod)
-        else:
-            self.motion = StraightLineMotion(self.si, self.checker)
+        self.strategy = LOCAL_CONNECTIONS[problem.local_connection]
+        self.motion = LocalMotion(self.si, self.checker, self.strategy, problem.rod)
         self.samplers = []
 
         def alloc(si):
@@ -228,7 +226,7 @@ class _Run:
         while time.perf_counter() < t_end:
             changed = ps.reduceVertices(path)
             self.reraise()
-            if self.local_connection == "A":
+            if self.strategy.interpolating_shortcuts:
                 changed |= ps.partialShortcutPath(path)
                 self.reraise()
             changed |= ps.collapseCloseVertices(path)
@@ -236,20 +234,6 @@ class _Run:
             if not changed:
                 break
         return path_to_array(path)
-
-
-def densify(checker: Checker, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (w, 6) -> (dense path (k, 6), is_waypoint (k,)) with the motion check's points."""
-    rows = [W[:1]]
-    flags = [np.ones(1, bool)]
-    for a0, a1 in zip(W[:-1], W[1:], strict=True):
-        P = checker.segment(a0, a1)
-        P[-1] = a1  # exactly the vertex
-        rows.append(P)
-        f = np.zeros(len(P), bool)
-        f[-1] = True
-        flags.append(f)
-    return np.vstack(rows), np.concatenate(flags)
 
 
 def arclength(P: np.ndarray) -> tuple[np.ndarray, float]:
@@ -345,14 +329,11 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     for legs_W, simplified in candidates:
         W = _join(legs_W)
         label = "simplified" if simplified else "raw"
-        if problem.local_connection == "B":
-            A, flags, why = densify_b(run.checker, problem.rod, W)
-            run.reraise()
-            if why:
-                failures.append(f"the {label} path: {why}")
-                continue
-        else:
-            A, flags = densify(run.checker, W)
+        A, flags, why = run.strategy.densify(run.checker, problem.rod, W)
+        run.reraise()
+        if why:
+            failures.append(f"the {label} path: {why}")
+            continue
         bad, why, pos = recheck(problem, A, n_nodes)
         if bad < 0:
             break

@@ -1,0 +1,365 @@
+"""Motions between chart points as the planner checks them: FREECONF with the books kept
+(:class:`Checker`), and the two local connections of paper section 5.5 as one table of
+strategies (:data:`LOCAL_CONNECTIONS`, each with the same methods). Nothing here touches
+OMPL; :mod:`rodplan.planning` wraps these in OMPL's classes.
+
+* A (:class:`StraightLineInA`): a and a' are A-connected when the straight line
+  a + t (a' - a), t in [0, 1], stays valid; it is tested at the points t = j / n, j = 1..n,
+  n = ceil(|a' - a| / resolution) (``connect.line_points``), so consecutive tested points are
+  at most ``resolution`` apart in the chart (a itself is assumed valid, as OMPL does). The
+  points of a segment go to FREECONF in batches: first every ``stride``-th point (and a'),
+  then the rest, so that a segment that fails somewhere usually fails on the first, cheaper
+  batch. Motion points skip the verdict's screening pass while recent motions were mostly
+  valid (``MOTION_SCREEN_BELOW``): the verdicts are the same, only the cost differs. With a
+  last valid point asked for, the first invalid point t_j is found and the motion reports
+  t = (j - 1) / n and the state there, as OMPL's DiscreteMotionValidator does.
+* B (:class:`StraightLineInB`): a and a' are B-connected when the rod, following the gripper
+  along the straight line in B from tip(a) to tip(a'), stays valid and arrives at a'
+  (:func:`rodplan.connect.b_connect`), held to the same resolution as an A-connection
+  (:func:`b_edge`): a' itself must be valid (tested first, or last when the last valid point
+  is asked for); ``b_connect`` tests FREECONF at every continuation point it accepts; points
+  of alpha are inserted between its points (:func:`refine`: the same Euler predictor with
+  J(1) and Newton corrector, from the left point of each gap) until consecutive points are at
+  most ``resolution`` apart, and the inserted points are tested in one batch. The edge's
+  points are the dense path of the edge: every one of them was tested, and
+  tip(alpha(s)) = beta(s) holds at each to Newton's tolerance (1e-10). The last valid point is
+  the last valid point of alpha before the first failure, with its s; the motion from a to it
+  is B-connected. Only vertex-to-vertex simplifications keep a path a chain of B-edges
+  (``interpolating_shortcuts`` False).
+
+Default resolution. ``DEFAULT_RESOLUTION`` (``rodplan.connect.A_RESOLUTION``, shared with the
+A-connection experiment; in chart units of the paper's rod, c = (1, 1, 1), length 1) was
+chosen with scripts/bench_resolution.py: segments between valid samples of the paper's box
+(|m| <= 2 pi, |f| <= 100, radius 0.01 with self-collision) were checked at a reference
+resolution of 0.05 and, on subsets of those points, at coarser ones; a coarser check
+"misses" when it passes a segment on which the reference finds an invalid point. Two runs
+(seed 0: 400 segments of lengths up to 60; seed 1: 1500 up to 80) gave 101 rejected
+segments; checks at 0.1, 0.25 and 0.5 missed none of them, at 1.0 one (1 %), at 2.0 four
+(4 %), at 4.0 thirteen (13 %). The shortest invalid stretch found was 0.65 chart units long
+(5th percentile 1.1 to 1.3, median 6 to 10), so 0.5 is the coarsest of these resolutions that
+missed nothing; a stretch shorter than 0.5 can still be missed, rarely.
+For other rods the default is scaled by the unit conversion of the force coordinates,
+``min(c) / length**2`` (rod.py: f_unit = L^2 f, and the strain is f / c), since the force
+coordinates dominate distances in the chart.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .connect import A_RESOLUTION, b_connect, b_line, line_points, newton_tip
+from .connect import default_resolution as default_resolution
+from .errors import InvalidInputError
+from .freeconf import FreeConf
+from .mechanics import Rod
+
+#: the motion-check resolution of the paper's rod (module docstring)
+DEFAULT_RESOLUTION = A_RESOLUTION
+#: The verdict's screening pass (Rod.shapes) settles an unstable point of the paper's box in
+#: about a quarter of the time of the full count alone (21 vs 79 us) and costs a stable point
+#: about 30 % more (81 vs 62 us), so it pays below a valid share of about 0.75. The points of a
+#: motion skip it while the valid share of recent motion points (a moving average, weight
+#: MOTION_EMA per batch) is at least MOTION_SCREEN_BELOW: motions between valid states (PRM's
+#: roadmap edges) are mostly valid, motions towards unchecked samples (RRT's) mostly not.
+MOTION_SCREEN_BELOW = 0.75
+MOTION_EMA = 0.1
+#: every stride-th point of a segment is checked in the first batch
+DEFAULT_STRIDE = 4
+
+
+class Checker:
+    """FreeConf with the books kept: counts, time spent, and the first exception raised.
+
+    Args:
+        freeconf: the FREECONF of the problem.
+        resolution: largest chart distance between tested points of a segment (> 0).
+        stride: the first batch of a segment holds every stride-th point (>= 1; 1 checks the
+            whole segment in one batch).
+    """
+
+    def __init__(self, freeconf: FreeConf, resolution: float, stride: int = DEFAULT_STRIDE):
+        if not (resolution > 0 and math.isfinite(resolution)):
+            raise InvalidInputError(f"`resolution` must be a finite number > 0, got {resolution!r}")
+        self.freeconf = freeconf
+        self.resolution = float(resolution)
+        self.stride = max(1, int(stride))
+        self.checks = 0
+        self.batches = 0
+        self.motions = 0
+        self.valid_motions = 0
+        self.seconds = 0.0
+        #: moving average of the valid share of motion points (decides their screening)
+        self.motion_valid_share = 1.0
+        self.error: BaseException | None = None
+        #: called once when a callback raises (plan() passes the termination condition's
+        #: ``terminate``, so the planner stops without any Python in its termination test)
+        self.on_error: Callable[[], None] | None = None
+        #: called after every FREECONF batch (plan() reports progress from it)
+        self.on_batch: Callable[[], None] | None = None
+
+    def check(self, A: np.ndarray, screen: bool = True) -> np.ndarray:
+        """FREECONF of (k, 6) points -> ok (k,), counted and timed (``screen``: see
+        ``FreeConf.check_batch``; False for the points of a motion)."""
+        t0 = time.perf_counter()
+        ok, _ = self.freeconf.check_batch(A, screen=screen)
+        self.seconds += time.perf_counter() - t0
+        self.checks += len(A)
+        self.batches += 1
+        if self.on_batch is not None:
+            self.on_batch()
+        return ok
+
+    def _check_motion_points(self, P: np.ndarray) -> np.ndarray:
+        """FREECONF of points of a motion, screening or not by the recent valid share."""
+        ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW)
+        if len(ok):
+            self.motion_valid_share += MOTION_EMA * (float(ok.mean()) - self.motion_valid_share)
+        return ok
+
+    def fail(self, error: BaseException) -> None:
+        """Record the first exception raised in a callback and tell the planner to stop."""
+        if self.error is None:
+            self.error = error
+            if self.on_error is not None:
+                self.on_error()
+
+    def segment(self, a0: np.ndarray, a1: np.ndarray) -> np.ndarray:
+        """The tested points a0 + t (a1 - a0), t = j / n, j = 1..n (a0 excluded): (n, 6)
+        (``connect.line_points``)."""
+        return line_points(a0, a1, self.resolution)[1:]
+
+    def first_invalid(self, P: np.ndarray, need_first: bool) -> int:
+        """Index of the first invalid row of P, or -1 if all are valid.
+
+        need_first False: any invalid index (the first batch's, if it has one) will do.
+        """
+        n = len(P)
+        if self.stride == 1 or n <= self.stride:
+            ok = self._check_motion_points(P)
+            bad = np.flatnonzero(~ok)
+            return int(bad[0]) if len(bad) else -1
+        coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
+        ok = self._check_motion_points(P[coarse])
+        bad = np.flatnonzero(~ok)
+        if len(bad) and not need_first:
+            return int(coarse[bad[0]])
+        end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
+        rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
+        if len(rest):
+            ok_rest = self._check_motion_points(P[rest])
+            bad_rest = np.flatnonzero(~ok_rest)
+            if len(bad_rest):
+                return int(rest[bad_rest[0]])
+        return end if end < n else -1
+
+    def motion(self, a0: np.ndarray, a1: np.ndarray, need_first: bool) -> tuple[bool, float]:
+        """(valid, t_last): t_last is the parameter of the last valid tested point before the
+        first invalid one (1.0 when the motion is valid)."""
+        self.motions += 1
+        P = self.segment(a0, a1)
+        j = self.first_invalid(P, need_first)
+        if j < 0:
+            self.valid_motions += 1
+            return True, 1.0
+        return False, j / len(P)
+
+
+def densify(checker: Checker, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (w, 6) -> (dense path (k, 6), is_waypoint (k,)) with the motion check's points."""
+    rows = [W[:1]]
+    flags = [np.ones(1, bool)]
+    for a0, a1 in zip(W[:-1], W[1:], strict=True):
+        P = checker.segment(a0, a1)
+        P[-1] = a1  # exactly the vertex
+        rows.append(P)
+        f = np.zeros(len(P), bool)
+        f[-1] = True
+        flags.append(f)
+    return np.vstack(rows), np.concatenate(flags)
+
+
+#: smallest continuation step of the refinement (in s) before it gives up
+REFINE_DS_MIN = 1e-7
+#: most points the refinement inserts into one edge
+REFINE_MAX_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class BEdge:
+    """A B-connection attempt with its dense points.
+
+    connected: B-connected (every point valid, alpha(1) = a1). s (m,): the continuation
+    parameter of each point, from 0; alpha (m, 6): the points, alpha[0] = a0, and
+    alpha[-1] = a1 exactly when connected; when not connected the points end at the last valid
+    one. reason: "connected" or why not.
+    """
+
+    connected: bool
+    s: np.ndarray
+    alpha: np.ndarray
+    reason: str
+
+
+def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: float):
+    """Insert points of alpha until consecutive points are at most ``resolution`` apart.
+
+    beta, xi: the straight line in B and its body velocity (``connect.b_line``); s, alpha: the
+    continuation's points (stable, tip(alpha[k]) = beta(s[k])).
+
+    Between two of the continuation's points it steps from the left one with the Euler
+    predictor and Newton's corrector (accepted as ``b_connect`` accepts a step), a step of 1/n
+    of the interval left, n = ceil(gap / resolution), shortened while the point reached is
+    farther than ``resolution`` from the last.
+
+    Returns (s (n,), alpha (n, 6), inserted (n,) bool, error): error is "" or why the
+    refinement stopped; the points then end at the last one reached.
+    """
+    _, _, J = rod.tip_and_jacobian(alpha)
+    out_s, out_a, inserted = [float(s[0])], [alpha[0].copy()], [False]
+    budget = REFINE_MAX_POINTS
+
+    def done(error: str = ""):
+        return np.array(out_s), np.array(out_a), np.array(inserted), error
+
+    for k in range(len(s) - 1):
+        sl, al, Jl = float(s[k]), alpha[k], J[k]
+        sr, ar = float(s[k + 1]), alpha[k + 1]
+        while np.linalg.norm(ar - al) > resolution:
+            budget -= 1
+            if budget < 0:
+                return done(f"more than {REFINE_MAX_POINTS} points needed near s = {sl:.4g}")
+            n = math.ceil(float(np.linalg.norm(ar - al)) / resolution)  # >= 2
+            ds = (sr - sl) / n
+            while True:
+                try:
+                    pred = al + ds * np.linalg.solve(Jl, xi(sl))
+                except np.linalg.LinAlgError:
+                    return done(f"J(1) singular at s = {sl:.4g}")
+                am, conv, stable, _, Jm = newton_tip(rod, pred, beta(sl + ds))
+                step = np.linalg.norm(pred - al)
+                gap = float(np.linalg.norm(am - al))
+                if conv and stable and (
+                    np.linalg.norm(am - pred) <= 0.5 * step + 1e-9 * (1 + np.linalg.norm(al))
+                ):
+                    if gap <= resolution:
+                        break
+                    ds *= max(0.1, 0.9 * resolution / gap)  # alpha sped up: a shorter step
+                else:
+                    ds *= 0.5
+                if ds < REFINE_DS_MIN:
+                    return done(f"refinement stalled at s = {sl:.4g}")
+            sl, al, Jl = sl + ds, am, Jm
+            out_s.append(sl)
+            out_a.append(al.copy())
+            inserted.append(True)
+        out_s.append(sr)
+        out_a.append(ar.copy())
+        inserted.append(False)
+    return done()
+
+
+def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge:
+    """Try to B-connect a0 (valid) to a1 with every point tested (module docstring).
+
+    need_last: the last valid point is wanted even when a1 is invalid (OMPL's lastValid), so
+    a1 is tested at the end instead of first (an invalid a1 then costs a continuation).
+    """
+    a0 = np.asarray(a0, dtype=float)
+    a1 = np.asarray(a1, dtype=float)
+    s0, A0 = np.zeros(1), a0[None, :].copy()
+
+    def valid(a) -> bool:
+        return bool(checker.check(np.asarray(a)[None, :])[0])
+
+    if not need_last and not valid(a1):
+        return BEdge(False, s0, A0, "the end point is not valid")
+
+    try:
+        r = b_connect(rod, a0, a1, valid=valid)
+    except InvalidInputError as e:  # an end point FREECONF accepts is unstable at rtol 1e-9
+        return BEdge(False, s0, A0, str(e))
+    _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
+    _, _, _, beta, xi = b_line(T[0], T[1])
+    s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution)
+    idx = np.flatnonzero(fresh)
+    if len(idx):
+        ok = checker.check(A[idx])
+        if not ok.all():
+            j = int(idx[np.argmax(~ok)])
+            return BEdge(False, s[:j], A[:j], f"invalid at s = {s[j]:.4g} (between the "
+                                               "continuation's points)")
+    if error:
+        return BEdge(False, s, A, error)
+    if r.connected and need_last and not valid(a1):  # alpha(1) was valid, a1 itself is not
+        return BEdge(False, s[:-1], A[:-1], "the end point is not valid")
+    return BEdge(r.connected, s, A, r.reason)
+
+
+def densify_b(checker: Checker, rod: Rod, W: np.ndarray):
+    """Vertices (w, 6) -> (dense path (k, 6), is_waypoint (k,), message): each edge's points
+    from :func:`b_edge`; message is "" or why an edge is not B-connected (then the arrays hold
+    the path up to that edge)."""
+    rows = [W[:1]]
+    flags = [np.ones(1, bool)]
+    for i, (a0, a1) in enumerate(zip(W[:-1], W[1:], strict=True)):
+        e = b_edge(checker, rod, a0, a1)
+        if not e.connected:
+            return (np.vstack(rows), np.concatenate(flags),
+                    f"edge {i + 1} of {len(W) - 1} is not B-connected ({e.reason})")
+        rows.append(e.alpha[1:])
+        f = np.zeros(len(e.alpha) - 1, bool)
+        f[-1] = True
+        flags.append(f)
+    return np.vstack(rows), np.concatenate(flags), ""
+
+
+class StraightLineInA:
+    """Local connection A: the straight line in the chart (module docstring)."""
+
+    name = "A"
+    #: OMPL's shortcuts that place new vertices on a segment keep the path valid
+    interpolating_shortcuts = True
+
+    def check_motion(self, checker: Checker, rod: Rod, a0, a1, need_last: bool):
+        """(valid, last valid state or None, its parameter t in [0, 1])."""
+        ok, t = checker.motion(a0, a1, need_first=need_last)
+        return ok, (None if ok else a0 + t * (a1 - a0)), t
+
+    def densify(self, checker: Checker, rod: Rod, W: np.ndarray):
+        """Vertices (w, 6) -> (dense path, is_waypoint, "") with the motion check's points."""
+        A, flags = densify(checker, W)
+        return A, flags, ""
+
+    def path_length_a(self, checker: Checker, rod: Rod, W: np.ndarray) -> float:
+        """Length in the chart of the path through the vertices W."""
+        return float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
+
+
+class StraightLineInB:
+    """Local connection B: the straight line in B, the rod following (module docstring)."""
+
+    name = "B"
+    interpolating_shortcuts = False
+
+    def check_motion(self, checker: Checker, rod: Rod, a0, a1, need_last: bool):
+        checker.motions += 1
+        e = b_edge(checker, rod, a0, a1, need_last=need_last)
+        checker.valid_motions += e.connected
+        return e.connected, (None if e.connected else e.alpha[-1]), float(e.s[-1])
+
+    def densify(self, checker: Checker, rod: Rod, W: np.ndarray):
+        return densify_b(checker, rod, W)
+
+    def path_length_a(self, checker: Checker, rod: Rod, W: np.ndarray) -> float:
+        """Length in the chart of the dense path of B-edges (NaN if an edge does not connect)."""
+        A, _, why = densify_b(checker, rod, W)
+        return math.nan if why else float(np.linalg.norm(np.diff(A, axis=0), axis=1).sum())
+
+
+#: the local connections of paper section 5.5 by name (a problem's ``local_connection``)
+LOCAL_CONNECTIONS = {s.name: s for s in (StraightLineInA(), StraightLineInB())}
