@@ -181,7 +181,7 @@ def figure8(rng, want: int, tries: int) -> tuple[np.ndarray, list[str]]:
         try:
             E = rod.equilibria_at(rod.tip(a0), count=12, rng=rng)
         except np.linalg.LinAlgError:
-            # equilibria.py's first body_residual also takes the NaN tips of starts that
+            # equilibria_at_tip.py's first body_residual also takes the NaN tips of starts that
             # is_stable accepts but tip_and_jacobian (rtol 1e-10) does not: skip this tip
             continue
         E = np.array([e for e in E if state_verdict(p, e)[0]]).reshape(-1, 6)

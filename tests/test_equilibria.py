@@ -9,7 +9,7 @@ import pytest
 
 from rodplan import InvalidInputError, Rod
 from rodplan.lie import body_residual
-from rodplan.mechanics.equilibria import TIP_TOL, _levenberg_marquardt
+from rodplan.mechanics.equilibria_at_tip import TIP_TOL, _levenberg_marquardt
 from rodplan.problem import load_problem
 
 CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")

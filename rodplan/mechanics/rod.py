@@ -43,7 +43,7 @@ from ..tolerances import (
     verdict_atol,
 )
 from . import _kernel as _k
-from .equilibrium import Equilibrium
+from .equilibrium_shape import Equilibrium
 
 __all__ = ["ACCURATE_ATOL", "ACCURATE_RTOL", "CHART_TOL", "SCREEN_RTOL", "VERDICT_ATOL",
            "VERDICT_RTOL", "Rod"]
@@ -340,9 +340,9 @@ class Rod:
         """Distinct stable equilibria whose tip pose is ``tip`` (4, 4): a (k, 6) array, k <= count.
 
         Newton's method on tip(a) = b with J(1), from many starting points (module
-        equilibria).
+        equilibria_at_tip).
         """
-        from .equilibria import equilibria_at
+        from .equilibria_at_tip import equilibria_at
 
         return equilibria_at(self, tip, count=count, rng=rng)
 

@@ -1,4 +1,4 @@
-"""The equilibrium shape of the rod for one chart point a (CONTRACT section 3)."""
+"""The equilibrium shape of the rod for one chart point a: the Equilibrium record."""
 
 from __future__ import annotations
 
