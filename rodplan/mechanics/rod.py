@@ -301,16 +301,8 @@ class Rod:
         Eq. (24) for mu alone (no pose, no verdict), the dense output at the nodes: the
         strains of ``Rod.equilibrium(a, n).strain``, several times faster.
         """
-        A, single = as_chart_points(A)
-        n = self._node_count(n)
-        t = np.linspace(0.0, 1.0, n)
-        out = np.empty((len(A), n, 3))
-        y_end, info, conj = np.empty(_k.NY), np.zeros(4), np.empty(0)
-        for i, u in enumerate(self.to_unit(A)):
-            if _k.integrate(u, self._ci, rtol, pose_atol(rtol), 0, t, 0, 3, y_end, out[i], info,
-                            conj) == _k.FAILED:
-                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
-        out = out / self.stiffness / self.length
+        m, single = self._at_nodes(A, n, rtol, pose_atol(rtol), 0, 0)
+        out = m / self.stiffness / self.length
         return out[0] if single else out
 
     def centre_lines(self, A, n: int, rtol: float = VERDICT_RTOL) -> np.ndarray:
@@ -318,16 +310,22 @@ class Rod:
         base frame: eq. (25) without the verdict (``Rod.shapes`` gives them with it, at the
         same default rtol).
         """
-        A, _ = as_chart_points(A)
+        p, _ = self._at_nodes(A, n, rtol, verdict_atol(rtol), _k.OPT_POSE, _k.I_P)
+        return p * self.length
+
+    def _at_nodes(self, A, n, rtol: float, atol: float, opts: int, lo: int):
+        """State components lo..lo+2 of the unit rod at n nodes evenly spaced in t, for chart
+        points A, without the verdict: ((k, n, 3), was_single)."""
+        A, single = as_chart_points(A)
         n = self._node_count(n)
         t = np.linspace(0.0, 1.0, n)
         out = np.empty((len(A), n, 3))
         y_end, info, conj = np.empty(_k.NY), np.zeros(4), np.empty(0)
         for i, u in enumerate(self.to_unit(A)):
-            if _k.integrate(u, self._ci, rtol, verdict_atol(rtol), _k.OPT_POSE, t, _k.I_P,
-                            _k.I_P + 3, y_end, out[i], info, conj) == _k.FAILED:
+            if _k.integrate(u, self._ci, rtol, atol, opts, t, lo, lo + 3, y_end, out[i], info,
+                            conj) == _k.FAILED:
                 raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
-        return out * self.length
+        return out, single
 
     @staticmethod
     def _node_count(n) -> int:
