@@ -82,7 +82,7 @@ def test_planar_shapes_satisfy_elastica_equation_9(c):
     rod = rodplan.Rod(c)
     rng = np.random.default_rng(2)
     for _ in range(4):
-        a3, a4, a5 = rng.uniform(-1, 1, 3) * [2 * np.pi, 100, 100]
+        a3, a4, a5 = rng.uniform(-1, 1, 3) * BOX[2:5]
         a = (0.0, 0.0, a3, a4, a5, 0.0)
         eq = rod.equilibrium(a, n=401)
         assert np.abs(eq.positions[:, 2]).max() <= 1e-10

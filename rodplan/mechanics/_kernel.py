@@ -2,7 +2,9 @@
 and the stability verdict of Theorem 7. All of the paper's equations live in this file.
 
 Everything here is for the paper's unit-length rod; :mod:`rodplan.mechanics.rod` scales a
-physical rod to it.
+physical rod to it. The module is private to :mod:`rodplan.mechanics`: everything else goes
+through :class:`rodplan.mechanics.Rod` (its state layout, options and status codes are not an
+interface).
 
 State vector ``y`` (length ``NY = 90``)::
 
