@@ -13,7 +13,8 @@ first on ``sys.path``, so the two versions never share a module. Each run dumps:
   energy, conjugate points), ``experiments.strains``, ``experiments.centre_lines``,
   ``connect.TipMap`` and ``connect.b_connect``;
 * ``rodplan plan configs/X.yaml --seed S`` for every config: path.csv and gripper.tum byte by
-  byte, the arrays of shapes.npz, summary.json without its timings.
+  byte, the arrays of shapes.npz, summary.json without its timings and work counts
+  (``TIMING_KEYS``) and the problem file's absolute path.
 
 Arrays are compared bitwise (NaN equal to NaN, +0 and -0 told apart). Usage::
 
@@ -42,8 +43,15 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: (stiffness, length) of the rods compared
 RODS = (((1.0, 1.0, 1.0), 1.0), ((2.0, 1.0, 1.0), 1.0), ((1.0, 0.5, 2.0), 0.7),
         ((3.0, 1.5, 1.0), 1.3))
-#: summary.json keys that are measured times (they differ from run to run)
-TIMING_KEYS = ("time_s", "simplify_s", "output_s", "check_s", "checks_per_second")
+#: summary.json keys that are measured times (they differ from run to run), and the absolute
+#: path of the problem file (each version runs in its own directory)
+#: and the planner's work counts: PRM grows its roadmap in one thread while another checks for
+#: a solution, so how many states it checks before it stops depends on timing (the same
+#: revision gave 1262 / 12 state / motion checks on figure8.yaml in one run, 1085 / 9 in two
+#: others, with the same path)
+TIMING_KEYS = ("time_s", "simplify_s", "output_s", "check_s", "checks_per_second",
+               "state_checks_per_s", "state_checks", "motion_checks")
+PATH_KEYS = ("file_abs",)
 
 
 def _points(rng, k, rod_length, stiffness):
@@ -176,9 +184,11 @@ def compare(a: dict, b: dict) -> list[str]:
             x, y = os.path.join(da, f), os.path.join(db, f)
             if f == "summary.json":
                 ja, jb = (json.load(open(p)) for p in (x, y))
-                for t in TIMING_KEYS:
-                    ja.pop(t, None)
-                    jb.pop(t, None)
+                for j in (ja, jb):
+                    for t in TIMING_KEYS:
+                        j.pop(t, None)
+                    for t in PATH_KEYS:
+                        j.get("problem", {}).pop(t, None)
                 ok = ja == jb
             elif f.endswith(".npz"):
                 za, zb = np.load(x), np.load(y)
