@@ -1,10 +1,12 @@
 """OMPL glue: the only package that imports ``ompl`` (through :mod:`._ompl`).
 
 - :mod:`.space`: the chart as a 6-D RealVectorStateSpace bounded by the sampling box.
-- :mod:`.validity`: FREECONF as state validity checker, the straight line in A as motion
-  validator, a batched valid-state sampler.
-- :mod:`.bconnection`: the straight line in B (paper section 5.5) as motion validator, and
-  the dense B path of an edge.
+- :mod:`.validity`: FREECONF as state validity checker, the local connection (A or B, paper
+  section 5.5, :mod:`rodplan.motion`) as motion validator, a batched valid-state sampler.
+- :mod:`.bconnection`: the B-connection's motion validator by name.
+
+The motion logic itself (segments, B-edges, dense paths) is :mod:`rodplan.motion`, which
+never touches OMPL.
 - :mod:`.registry`: every OMPL geometric planner by name, parameters via ``params()``.
 - :mod:`.solve`: ``plan(problem) -> PlanResult``.
 - :mod:`.benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
