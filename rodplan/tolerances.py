@@ -39,8 +39,7 @@ def verdict_atol(rtol: float) -> float:
     return rtol * 1e-3
 
 
-#: the absolute tolerances of the screening pass and of the verdict at VERDICT_RTOL
-SCREEN_ATOL = verdict_atol(SCREEN_RTOL)
+#: the absolute tolerance of the verdict at VERDICT_RTOL (``Rod.is_stable``)
 VERDICT_ATOL = verdict_atol(VERDICT_RTOL)
 
 # ---- integration: tips, J(1), equilibria ----

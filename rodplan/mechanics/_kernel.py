@@ -14,7 +14,7 @@ State vector ``y`` (length ``NY = 90``)::
     y[78:87]  R  (3x3, row-major)                  rotation of q(t), eq. (25)
     y[87:90]  p  (3,)                              position of q(t), eq. (25)
 
-The pose block is integrated only when asked (``OPT_POSE``); the verdict does not need it.
+The pose block is integrated only when asked (``with_pose``); the verdict does not need it.
 
 Integrator: Dormand-Prince 5(4) with its 4th-order dense output (the tableau of
 ``scipy.integrate.RK45``), error control on the whole state, written out for numba.
@@ -66,7 +66,7 @@ with their multiplicity, not by the sign of det J alone:
   positive definite (a Cholesky test) and pole-free, no conjugate point is possible (M_PD).
   Counting starts only at the first pole, long after round-off in the tiny entries of J has
   stopped mattering.
-* Screening. A verdict runs in two passes (``verdict_passes``): first a loose pass (OPT_SCREEN_ONLY,
+* Screening. A verdict runs in two passes (``verdict``): first a loose pass (OPT_SCREEN_ONLY,
   tolerance ``screen_rtol``, no pose) that, past the first pole, follows only the sign of
   det J (M_SCREEN), compared only at points where J is well conditioned (pivot ratio
   >= SCREEN_COND_MIN). A sign change between two such points proves a conjugate point and ends
@@ -89,13 +89,10 @@ NY = 90
 NV = 78  # mu, M and J: all that the verdict needs
 I_MU, I_M, I_J, I_R, I_P = 0, 6, 42, 78, 87
 
-# Status codes, the only ones the kernel uses: integrate returns the first three; the entry
-# points below also report points they do not integrate.
+# Status codes returned by the kernel.
 STABLE = 0
 UNSTABLE = 1
-FAILED = 2  # step limit or a non-finite state
-OUTSIDE = 3  # outside the chart (chart_nu2 <= chart_tol^2): not integrated, not stable
-NOT_FINITE = 4  # a non-finite input: nothing after it is computed
+FAILED = 2
 
 # Kernel options (bit flags).
 OPT_POSE = 1  # integrate q(t) as well
@@ -111,7 +108,7 @@ M_PD = 1  # W_0 positive definite, det P of one sign: no conjugate point possibl
 M_SCREEN = 2  # det J's sign only; early exit on a change; else redo from the checkpoint
 M_COUNT = 3  # the full count with multiplicity
 
-# Normalised det(P) below this is singular to working precision (positive-definite mode).
+# Normalised det(P - r J) below this is singular to working precision (positive-definite mode).
 PROXY_MIN = 1e-12
 # While counting, a step is retried smaller if the plane of the orthonormal frame (J; P) turns
 # by more than this in it (_plane_turn, a bound on the sines of its principal angles): it
@@ -134,10 +131,10 @@ ANGLE_SAFETY = 1.25
 SCREEN_COND_MIN = 1e-2
 # Renormalise the columns of (M; J) when one grows past this (see _renormalize).
 RENORM_MAX = 1e3
+# References r of R = r I for the shear of the momentum: P - r J.
 
-# Dormand-Prince 5(4) (as scipy.integrate.RK45): _A the stages, _B the 5th-order weights, _E
-# the error weights, _P the dense output. (The nodes c are not needed: the system is
-# autonomous.) integrate reads the coefficients from here.
+# Dormand-Prince 5(4) (as scipy.integrate.RK45).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array(
     [
         [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -484,29 +481,30 @@ def _col_norms(Jm, Pm):
 
 
 @_jit
-def _proxy_signed(Jm, Pm, vol, W):
-    """det(P) / vol, vol the product of the frame's column norms.
+def _proxy_signed(Jm, Pm, r, vol, W):
+    """det(P - r J) / (vol (1 + r^2)^3), vol the product of the frame's column norms.
 
-    Zero means P is singular (to working precision); the sign is what the bookkeeping uses:
-    a single pole of W_0 flips it.
+    Zero means P - r J is singular (to working precision); the sign is what the bookkeeping
+    uses: a single pole of W_r flips it.
     """
     for i in range(6):
         for j in range(6):
-            W[i, j] = Pm[i, j]
+            W[i, j] = Pm[i, j] - r * Jm[i, j]
     d = _lu_det(W, 6)
     if vol <= 0.0 or not np.isfinite(vol):
         return 0.0
-    return d / vol
+    c = 1.0 + r * r
+    return d / (vol * c * c * c)
 
 
 @_jit
-def _q_positive_definite(Jm, Pm, W):
-    """Is Q_0 = P^T J positive definite (n_-(Q_0) = 0)? Cholesky after scaling."""
+def _q_positive_definite(Jm, Pm, r, W):
+    """Is Q_r = (P - r J)^T J positive definite (n_-(Q_r) = 0)? Cholesky after scaling."""
     for i in range(6):
         for j in range(i, 6):
             s = 0.0
             for k in range(6):
-                s += Pm[k, i] * Jm[k, j] + Pm[k, j] * Jm[k, i]
+                s += (Pm[k, i] - r * Jm[k, i]) * Jm[k, j] + (Pm[k, j] - r * Jm[k, j]) * Jm[k, i]
             W[i, j] = 0.5 * s
             W[j, i] = 0.5 * s
     for i in range(6):
@@ -853,7 +851,7 @@ def _renormalize(y, k0, Racc, canonical, dsc, Y, R, T, Jt, Pt):
 
     canonical False: the frame is Y = (M; J), which becomes orthonormal. canonical True: the
     frame is (J; P) (P = M + K J / 2), which becomes orthonormal, so that normalised
-    determinants of P - S J are exactly products of sines of principal angles.
+    determinants of P - r J are exactly products of sines of principal angles.
     The ODE for (M, J) is linear, so (M; J) R^-1 solves it too (and k0, its derivative, becomes
     k0 R^-1); the plane spanned by (J, P) is unchanged, Q_r changes by the congruence
     R^-T Q_r R^-1 (same inertia) and det J by det R^-1 > 0 (same sign). Racc <- R Racc keeps
@@ -923,144 +921,6 @@ def _locate_sign(y, K, h, s_start, ytmp, Jt, W):
 
 
 @_jit
-def _counting_metric(ci, dsc):
-    """dsc = the counting metric's scaling of rotations and translations (SCALE_ROT)."""
-    cbar = (ci[0] * ci[1] * ci[2]) ** (-1.0 / 3.0)
-    for i in range(3):
-        dsc[i] = SCALE_ROT * np.sqrt(cbar)
-        dsc[3 + i] = SCALE_TRANS * np.sqrt(cbar)
-
-
-@_jit
-def _first_step(a, ci, rtol):
-    """The initial step: about the step DOPRI5 settles on for the fastest scale (|u| and
-    sqrt(|f| / c) bound the rates); error control shrinks it if needed. A smaller start
-    (0.2 rtol**0.2 / rate) costs two or three more steps of ramp-up per call."""
-    fn = np.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5])
-    cmax = max(ci[0], max(ci[1], ci[2]))
-    mn = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-    rate = 1.0 + mn * cmax + np.sqrt(fn * cmax)
-    return min(0.05, 2.0 * rtol**0.2 / rate)
-
-
-@_jit
-def _dopri_step(y, K, h, ci, n, rtol, atol, yt, ynew):
-    """One Dormand-Prince 5(4) step of size h from y (K[0] = f(y)): ynew, the stages K[1..6]
-    (K[6] = f(ynew), FSAL) and the returned RMS error norm (components 0..n-1)."""
-    a10 = _A[1, 0]
-    a20, a21 = _A[2, 0], _A[2, 1]
-    a30, a31, a32 = _A[3, 0], _A[3, 1], _A[3, 2]
-    a40, a41, a42, a43 = _A[4, 0], _A[4, 1], _A[4, 2], _A[4, 3]
-    a50, a51, a52, a53, a54 = _A[5, 0], _A[5, 1], _A[5, 2], _A[5, 3], _A[5, 4]
-    b0, b2, b3, b4, b5 = _B[0], _B[2], _B[3], _B[4], _B[5]
-    e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
-    for i in range(n):
-        yt[i] = y[i] + h * (a10 * K[0, i])
-    rhs(yt, ci, n, K[1])
-    for i in range(n):
-        yt[i] = y[i] + h * (a20 * K[0, i] + a21 * K[1, i])
-    rhs(yt, ci, n, K[2])
-    for i in range(n):
-        yt[i] = y[i] + h * (a30 * K[0, i] + a31 * K[1, i] + a32 * K[2, i])
-    rhs(yt, ci, n, K[3])
-    for i in range(n):
-        yt[i] = y[i] + h * (a40 * K[0, i] + a41 * K[1, i] + a42 * K[2, i] + a43 * K[3, i])
-    rhs(yt, ci, n, K[4])
-    for i in range(n):
-        yt[i] = y[i] + h * (
-            a50 * K[0, i] + a51 * K[1, i] + a52 * K[2, i] + a53 * K[3, i] + a54 * K[4, i]
-        )
-    rhs(yt, ci, n, K[5])
-    for i in range(n):
-        ynew[i] = y[i] + h * (
-            b0 * K[0, i] + b2 * K[2, i] + b3 * K[3, i] + b4 * K[4, i] + b5 * K[5, i]
-        )
-    rhs(ynew, ci, n, K[6])
-    err = 0.0
-    for i in range(n):
-        e = h * (
-            e0 * K[0, i] + e2 * K[2, i] + e3 * K[3, i] + e4 * K[4, i] + e5 * K[5, i]
-            + e6 * K[6, i]
-        )
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        err += (e / sc) * (e / sc)
-    return np.sqrt(err / n)
-
-
-@_jit
-def _copy_checkpoint(n, y, k0, Jo, Po, Racc, y2, k02, Jo2, Po2, Racc2):
-    """(y, k0, Jo, Po, Racc) -> (y2, k02, Jo2, Po2, Racc2): the screening pass's checkpoint,
-    saved or restored (y and k0 components 0..n-1)."""
-    for i in range(n):
-        y2[i] = y[i]
-        k02[i] = k0[i]
-    for i in range(6):
-        for j in range(6):
-            Jo2[i, j] = Jo[i, j]
-            Po2[i, j] = Po[i, j]
-    for i in range(6):
-        for j in range(6):
-            Racc2[i, j] = Racc[i, j]
-
-
-@_jit
-def _next_step(h, err, counting, rot, sin_v):
-    """The step after an accepted one of size h with error norm err; while counting (the
-    plane turned by rot in it, sin_v its distance to the vertical at its start) the plane
-    turns about linearly with the step: keep it within the next step's allowance (0.8 ROT_MAX
-    near the vertical, else what the distance to it allows)."""
-    h_now = h
-    if err < 1e-10:
-        h *= 5.0
-    else:
-        h *= min(5.0, 0.9 * err**-0.2)
-    if counting and rot > 0.0:
-        allow = max(0.8 * ROT_MAX, 0.8 * np.sin(np.arcsin(min(1.0, sin_v)) / ANGLE_SAFETY))
-        h = min(h, h_now * allow / rot)
-    return h
-
-
-@_jit
-def _start_counting(y, k0, Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP):
-    """Enter the counting mode at the current step point: the frame made orthonormal in the
-    counting metric (_renormalize), Jo, Po the frame there."""
-    _renormalize(y, k0, Racc, True, dsc, sY, sR, sT, sJ, sP)
-    _frame_scaled(y, Jo, Po, dsc)
-
-
-@_jit
-def _failed(info, t, n_acc, n_rej):
-    info[0] = t
-    info[1] = n_acc
-    info[2] = n_rej
-    return FAILED
-
-
-@_jit
-def _dense_outputs(y, K, h, t, t_out, k_out, out_lo, out_hi, y_out):
-    """Dense output for the requested times in (t, t + h]; returns the next k_out."""
-    tn = t + h
-    while k_out < t_out.shape[0] and t_out[k_out] <= tn:
-        _dense(y, K, h, (t_out[k_out] - t) / h, out_lo, out_hi, y_out[k_out])
-        k_out += 1
-    return k_out
-
-
-@_jit
-def _store_end(y, Racc, n, y_end):
-    """y_end = y with the true M and J: the stored columns times the factor Racc."""
-    for i in range(n):
-        y_end[i] = y[i]
-    for blk in (6, 42):
-        for i in range(6):
-            for j in range(6):
-                v = 0.0
-                for k in range(6):
-                    v += y[blk + 6 * i + k] * Racc[k, j]
-                y_end[blk + 6 * i + j] = v
-
-
-@_jit
 def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info, conj_out):
     """Integrate the unit rod from mu(0) = a over t in [0, 1].
 
@@ -1097,8 +957,11 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     Po_ck = np.empty((6, 6))
     Racc = np.eye(6)
     Racc_ck = np.eye(6)
+    cbar = (ci[0] * ci[1] * ci[2]) ** (-1.0 / 3.0)
     dsc = np.empty(6)
-    _counting_metric(ci, dsc)
+    for i in range(3):
+        dsc[i] = SCALE_ROT * np.sqrt(cbar)
+        dsc[3 + i] = SCALE_TRANS * np.sqrt(cbar)
     # scratch for the counting mode's linear algebra
     sY = np.empty((12, 6))
     sR = np.empty((6, 6))
@@ -1114,7 +977,14 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     rot = 0.0
     initial_state(a, n, y)
     rhs(y, ci, n, K[0])
-    h = _first_step(a, ci, rtol)
+    # initial step: about the step DOPRI5 settles on for the fastest scale (|u| and
+    # sqrt(|f| / c) bound the rates); error control shrinks it if needed. A smaller start
+    # (0.2 rtol**0.2 / rate) costs two or three more steps of ramp-up per call.
+    fn = np.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5])
+    cmax = max(ci[0], max(ci[1], ci[2]))
+    mn = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    rate = 1.0 + mn * cmax + np.sqrt(fn * cmax)
+    h = min(0.05, 2.0 * rtol**0.2 / rate)
     t = 0.0
     n_acc = 0
     n_rej = 0
@@ -1129,7 +999,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     mode = M_TRUSTED
     s_j = 1  # sign of det J at the last step point
     v_old = 1.0  # column-norm volume of the frame at the last step point
-    p_old = 1.0  # normalised det(P) there
+    p_old = 1.0  # normalised det(P - r J) there
     t_ck = 0.0
     h_ck = 0.0
     kout_ck = 0
@@ -1141,6 +1011,13 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     n_rec = 0
 
     max_steps = 200000
+    a10 = 1 / 5
+    a20, a21 = 3 / 40, 9 / 40
+    a30, a31, a32 = 44 / 45, -56 / 15, 32 / 9
+    a40, a41, a42, a43 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+    a50, a51, a52, a53, a54 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+    b0, b2, b3, b4, b5 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+    e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
     while True:
         if t >= 1.0:
             if mode == M_SCREEN and not screen_only:
@@ -1150,22 +1027,68 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 t = t_ck
                 h = h_ck
                 k_out = kout_ck
-                _copy_checkpoint(n, y_ck, k0_ck, Jo_ck, Po_ck, Racc_ck, y, K[0], Jo, Po, Racc)
+                for i in range(n):
+                    y[i] = y_ck[i]
+                    K[0, i] = k0_ck[i]
+                for i in range(6):
+                    for j in range(6):
+                        Jo[i, j] = Jo_ck[i, j]
+                        Po[i, j] = Po_ck[i, j]
                 v_old = v_ck
                 p_old = p_ck
                 s_j = s_ck
-                _start_counting(y, K[0], Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP)
+                for i in range(6):
+                    for j in range(6):
+                        Racc[i, j] = Racc_ck[i, j]
+                _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
+                _frame_scaled(y, Jo, Po, dsc)
                 s_ref_ok = False
                 continue
             break
         if n_acc + n_rej > max_steps:
-            return _failed(info, t, n_acc, n_rej)
+            info[0] = t
+            info[1] = n_acc
+            info[2] = n_rej
+            return FAILED
         if t + h > 1.0:
             h = 1.0 - t
-        err = _dopri_step(y, K, h, ci, n, rtol, atol, yt, ynew)
+        for i in range(n):
+            yt[i] = y[i] + h * (a10 * K[0, i])
+        rhs(yt, ci, n, K[1])
+        for i in range(n):
+            yt[i] = y[i] + h * (a20 * K[0, i] + a21 * K[1, i])
+        rhs(yt, ci, n, K[2])
+        for i in range(n):
+            yt[i] = y[i] + h * (a30 * K[0, i] + a31 * K[1, i] + a32 * K[2, i])
+        rhs(yt, ci, n, K[3])
+        for i in range(n):
+            yt[i] = y[i] + h * (a40 * K[0, i] + a41 * K[1, i] + a42 * K[2, i] + a43 * K[3, i])
+        rhs(yt, ci, n, K[4])
+        for i in range(n):
+            yt[i] = y[i] + h * (
+                a50 * K[0, i] + a51 * K[1, i] + a52 * K[2, i] + a53 * K[3, i] + a54 * K[4, i]
+            )
+        rhs(yt, ci, n, K[5])
+        for i in range(n):
+            ynew[i] = y[i] + h * (
+                b0 * K[0, i] + b2 * K[2, i] + b3 * K[3, i] + b4 * K[4, i] + b5 * K[5, i]
+            )
+        rhs(ynew, ci, n, K[6])
+        err = 0.0
+        for i in range(n):
+            e = h * (
+                e0 * K[0, i] + e2 * K[2, i] + e3 * K[3, i] + e4 * K[4, i] + e5 * K[5, i]
+                + e6 * K[6, i]
+            )
+            sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) * (e / sc)
+        err = np.sqrt(err / n)
         if not np.isfinite(err):
             if h < 1e-12:
-                return _failed(info, t, n_acc, n_rej)
+                info[0] = t
+                info[1] = n_acc
+                info[2] = n_rej
+                return FAILED
             h *= 0.25
             n_rej += 1
             continue
@@ -1186,16 +1109,16 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, v_old, W)
+                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
                 mode = M_PD
                 first = True
             else:
                 first = False
             if mode == M_PD:
                 v_new = _col_norms(Jm, Pm)
-                p_new = _proxy_signed(Jm, Pm, v_new, W)
+                p_new = _proxy_signed(Jm, Pm, 0.0, v_new, W)
                 if (p_old * p_new > 0.0 and min(abs(p_old), abs(p_new)) >= PROXY_MIN
-                        and _q_positive_definite(Jm, Pm, W)):
+                        and _q_positive_definite(Jm, Pm, 0.0, W)):
                     # W_0 stays positive definite and has no pole: no conjugate point
                     s_j = 1 if p_new > 0.0 else -1
                     v_old = v_new
@@ -1205,7 +1128,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                             Jo[i, j] = Jm[i, j]
                             Po[i, j] = Pm[i, j]
                 elif first:
-                    # keep W_0 (n_0 = 0 is known for it) and shrink the step instead
+                    # keep r = 0 (n_0 = 0 is known for it) and shrink the step instead
                     mode = M_TRUSTED
                     h *= 0.5
                     n_rej += 1
@@ -1216,14 +1139,24 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                     t_ck = t
                     h_ck = h
                     kout_ck = k_out
-                    _copy_checkpoint(n, y, K[0], Jo, Po, Racc, y_ck, k0_ck, Jo_ck, Po_ck, Racc_ck)
+                    for i in range(n):
+                        y_ck[i] = y[i]
+                        k0_ck[i] = K[0, i]
+                    for i in range(6):
+                        for j in range(6):
+                            Jo_ck[i, j] = Jo[i, j]
+                            Po_ck[i, j] = Po[i, j]
+                    for i in range(6):
+                        for j in range(6):
+                            Racc_ck[i, j] = Racc[i, j]
                     v_ck = v_old
                     p_ck = p_old
                     s_ck = s_j
                 else:
                     # start counting: orthonormalise the frame at the step's start, redo it
                     mode = M_COUNT
-                    _start_counting(y, K[0], Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP)
+                    _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
+                    _frame_scaled(y, Jo, Po, dsc)
                     s_ref_ok = False
                     n_rej += 1
                     continue
@@ -1269,7 +1202,10 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                         h *= max(0.2, 0.8 * ROT_MAX / rot)
                         n_rej += 1
                         continue
-                    return _failed(info, t, n_acc, n_rej)
+                    info[0] = t
+                    info[1] = n_acc
+                    info[2] = n_rej
+                    return FAILED
                 if far:
                     # the plane cannot reach the vertical in this step: no conjugate point
                     n_start = 0
@@ -1303,8 +1239,11 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                         status = UNSTABLE
                 if s_new != 0:
                     s_j = s_new
-        k_out = _dense_outputs(y, K, h, t, t_out, k_out, out_lo, out_hi, y_out)
+        # dense output for the requested times in (t, t + h]
         tn = t + h
+        while k_out < n_out and t_out[k_out] <= tn:
+            _dense(y, K, h, (t_out[k_out] - t) / h, out_lo, out_hi, y_out[k_out])
+            k_out += 1
         for i in range(n):
             y[i] = ynew[i]
             K[0, i] = K[6, i]
@@ -1322,11 +1261,28 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
             if verdict and mode != M_SCREEN:
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, v_old, W)
-        h = _next_step(h, err, mode == M_COUNT, rot, sin_v)
+                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+        h_now = h
+        if err < 1e-10:
+            h *= 5.0
+        else:
+            h *= min(5.0, 0.9 * err**-0.2)
+        if mode == M_COUNT and rot > 0.0:
+            # the plane turns about linearly with the step: keep it within the next step's
+            # allowance (0.8 ROT_MAX near the vertical, else what the distance to it allows)
+            allow = max(0.8 * ROT_MAX, 0.8 * np.sin(np.arcsin(min(1.0, sin_v)) / ANGLE_SAFETY))
+            h = min(h, h_now * allow / rot)
         if event and not full:
             break
-    _store_end(y, Racc, n, y_end)
+    for i in range(n):
+        y_end[i] = y[i]
+    for blk in (6, 42):  # the true M and J: stored columns times the factor Racc
+        for i in range(6):
+            for j in range(6):
+                v = 0.0
+                for k in range(6):
+                    v += y[blk + 6 * i + k] * Racc[k, j]
+                y_end[blk + 6 * i + j] = v
     info[0] = t_conj if status == UNSTABLE else t
     info[1] = n_acc
     info[2] = n_rej
@@ -1350,75 +1306,56 @@ def chart_nu2_batch(U, ci, out):
 
 
 @_jit
-def verdict_passes(a, ci, rtol, atol, screen_rtol, screen_atol, opts, t_out, out_lo, out_hi,
-                   y_end, y_out, info):
-    """Theorem 7 for one unit-rod chart point in two passes (module docstring, Screening):
-    the policy of every verdict. Returns STABLE, UNSTABLE or FAILED.
+def verdict(a, ci, rtol, atol, screen_rtol, info):
+    """Theorem 7 for one unit-rod chart point, in two passes; returns STABLE, UNSTABLE, FAILED.
 
-    Pass 1 (skipped if ``screen_rtol <= 0``) screens at the loose ``screen_rtol`` without the
-    pose: a sign change of det J proves a conjugate point (unstable). Otherwise pass 2 decides
-    with the full count at rtol (with ``opts``, e.g. OPT_POSE, and the dense output as in
-    integrate), so a stable verdict always comes from the accurate count with multiplicity.
+    Pass 1 screens at the loose ``screen_rtol`` without the pose: a sign change of det J
+    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at rtol,
+    so a stable verdict always comes from the accurate count with multiplicity.
     info[0] receives the first conjugate point's t (upper bound of its step) if unstable.
     """
     no_conj = np.empty(0)
-    if screen_rtol > 0.0:
-        st = integrate(a, ci, screen_rtol, screen_atol, OPT_VERDICT | OPT_SCREEN_ONLY,
-                       np.empty(0), 0, 1, y_end, np.empty((0, 1)), info, no_conj)
-        if st == UNSTABLE:
-            return UNSTABLE
-    return integrate(a, ci, rtol, atol, opts | OPT_VERDICT, t_out, out_lo, out_hi, y_end, y_out,
-                     info, no_conj)
-
-
-@_jit
-def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, screen_atol, status, t_first):
-    """Theorem 7 for each row of the unit-rod points A (k, 6): status[k] STABLE, UNSTABLE,
-    FAILED or OUTSIDE (not integrated; t_first 0); t_first[k] as in verdict_passes."""
-    info = np.zeros(4)
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
+    st = integrate(a, ci, screen_rtol, screen_rtol * 1e-3, OPT_VERDICT | OPT_SCREEN_ONLY,
+                   t_out, 0, 1, y_end, y_out, info, no_conj)
+    if st == UNSTABLE:
+        return UNSTABLE
+    return integrate(a, ci, rtol, atol, OPT_VERDICT, t_out, 0, 1, y_end, y_out, info, no_conj)
+
+
+@_jit
+def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
+    """Theorem 7 verdict for each row of A (k, 6): out[k] = 1 stable, 0 unstable or outside
+    the chart (nu <= chart_tol, not integrated; t_first 0), -1 failed."""
+    info = np.zeros(4)
     for k in range(A.shape[0]):
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
-            status[k] = OUTSIDE
+            out[k] = 0
             t_first[k] = 0.0
             continue
-        status[k] = verdict_passes(A[k], ci, rtol, atol, screen_rtol, screen_atol, 0, t_out, 0,
-                                   1, y_end, y_out, info)
+        st = verdict(A[k], ci, rtol, atol, screen_rtol, info)
+        out[k] = 1 if st == STABLE else (0 if st == UNSTABLE else -1)
         t_first[k] = info[0]
 
 
 @_jit
-def _to_unit(A, scale, status):
-    """Unit-rod points A * scale, or None after marking the first non-finite row NOT_FINITE."""
-    k = A.shape[0]
-    U = np.empty((k, 6))
-    for r in range(k):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                status[r] = NOT_FINITE
-                return U, False
-            U[r, i] = A[r, i] * scale[i]
-    return U, True
+def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
+    """The single-point fast path of Rod.is_stable: chart test, unit scaling and verdict.
 
-
-@_jit
-def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol, screen_atol):
-    """The single-point fast path of Rod.is_stable: unit scaling, chart test and verdict.
-
-    Returns STABLE, UNSTABLE, FAILED, OUTSIDE or NOT_FINITE.
+    Returns 1 stable, 0 unstable or outside the chart, -1 failed, -2 non-finite input.
     """
     u = np.empty(6)
     for i in range(6):
         if not np.isfinite(a_phys[i]):
-            return NOT_FINITE
+            return -2
         u[i] = a_phys[i] * scale[i]
     if chart_nu2(u, ci) <= chart_tol * chart_tol:
-        return OUTSIDE
+        return 0
     info = np.zeros(4)
-    return verdict_passes(u, ci, rtol, atol, screen_rtol, screen_atol, 0, np.empty(0), 0, 1,
-                          np.empty(NY), np.empty((0, 1)), info)
+    st = verdict(u, ci, rtol, atol, screen_rtol, info)
+    return 1 if st == STABLE else (0 if st == UNSTABLE else -1)
 
 
 @_jit
@@ -1430,41 +1367,52 @@ def tip_batch(A, ci, rtol, atol, out_R, out_p, status):
     y_out = np.empty((0, 1))
     info = np.zeros(4)
     for k in range(A.shape[0]):
-        status[k] = integrate(A[k], ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
-                              no_conj)
+        st = integrate(
+            A[k], ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info, no_conj
+        )
+        status[k] = st
         for i in range(3):
             for j in range(3):
-                out_R[k, i, j] = y_end[I_R + 3 * i + j]
-            out_p[k, i] = y_end[I_P + i]
+                out_R[k, i, j] = y_end[78 + 3 * i + j]
+            out_p[k, i] = y_end[87 + i]
 
 
 @_jit
-def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, screen_atol, t_nodes, status, t_first,
-                tips, positions):
+def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
+                positions):
     """Verdict, tip pose and centre line at t_nodes for each row of A (FREECONF's pass).
 
-    The verdict's two passes (verdict_passes), the second with the pose and the dense output
-    of the centre line. ``screen_rtol <= 0`` skips the screening pass: the full count alone
-    decides (the same verdicts; faster where most points are stable, as along a motion
-    between valid states). status[k]: STABLE, UNSTABLE, FAILED or OUTSIDE; t_first[k]: first
-    conjugate point (upper bound of its step) if unstable, 0 outside. tips[k]: (4, 4).
+    The screening pass (no pose) settles most unstable points; the others are integrated with
+    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
+    alone decides (the same verdicts; faster where most points are stable, as along a motion
+    between valid states). status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
+    conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
+    no_conj = np.empty(0)
     y_end = np.empty(NY)
     info = np.zeros(4)
     m = t_nodes.shape[0]
     buf = np.empty((m, 3))
+    t_none = np.empty(0)
+    y_none = np.empty((0, 1))
     for k in range(A.shape[0]):
         for i in range(4):
             for j in range(4):
                 tips[k, i, j] = 0.0
         tips[k, 3, 3] = 1.0
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
-            status[k] = OUTSIDE
+            status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = verdict_passes(A[k], ci, rtol, atol, screen_rtol, screen_atol, OPT_POSE, t_nodes,
-                            I_P, I_P + 3, y_end, buf, info)
+        st = STABLE
+        if screen_rtol > 0.0:
+            st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3,
+                           OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info,
+                           no_conj)
+        if st != UNSTABLE:
+            st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_nodes, I_P, I_P + 3,
+                           y_end, buf, info, no_conj)
         status[k] = st
         t_first[k] = info[0]
         if st == STABLE:
@@ -1489,15 +1437,14 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, screen_atol,
-                       verdict, tips, jac, status):
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tips, jac, status):
     """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
     (Newton, continuation), with the verdict or (``verdict`` False) without it: unit scaling
     (a * scale), the chart test, the integration, and the tips and J scaled back.
 
-    status[k]: STABLE, UNSTABLE, FAILED or OUTSIDE (without the verdict STABLE means
-    integrated); tips[k] (4, 4) (the rotation block as integrated) and jac[k] (6, 6) are
-    filled where STABLE, NaN elsewhere.
+    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
+    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
+    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
     """
     no_conj = np.empty(0)
     y_end = np.empty(NY)
@@ -1515,11 +1462,14 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
         for i in range(6):
             u[i] = A[k, i] * scale[i]
         if chart_nu2(u, ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
-            status[k] = OUTSIDE
+            status[k] = UNSTABLE
             continue
         if verdict:
-            st = verdict_passes(u, ci, rtol, atol, screen_rtol, screen_atol, OPT_POSE, t_out, 0,
-                                1, y_end, y_out, info)
+            st = integrate(u, ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1,
+                           y_end, y_out, info, no_conj)
+            if st != UNSTABLE:
+                st = integrate(u, ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
+                               y_out, info, no_conj)
         else:
             st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
                            no_conj)
@@ -1535,23 +1485,31 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
 
 
 @_jit
-def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, screen_atol,
-                    t_nodes, status, s_first, tips, positions):
+def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, stable,
+                    s_first, tips, positions):
     """Rod.shapes in one call for physical chart points A (k, 6): unit scaling (a * scale),
     the chart test, the verdict, tips and centre lines (scaled back by ``length``).
 
-    status (k,) as shape_batch's, or NOT_FINITE at the first non-finite row (and nothing
-    computed); s_first (k,): first conjugate point's arclength (upper bound of its step), inf
-    if stable, 0 outside the chart.
+    stable (k,) bool; s_first (k,): first conjugate point's arclength (upper bound of its
+    step), inf if stable, 0 outside the chart. Returns -1, or the index of the first row that
+    is not finite (-2 - index) or whose integration failed (index).
     """
-    U, finite = _to_unit(A, scale, status)
-    if not finite:
-        return
-    t_first = np.empty(A.shape[0])
-    shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, screen_atol, t_nodes, status,
-                t_first, tips, positions)
-    for r in range(A.shape[0]):
-        if status[r] == STABLE:
+    k = A.shape[0]
+    U = np.empty((k, 6))
+    for r in range(k):
+        for i in range(6):
+            if not np.isfinite(A[r, i]):
+                return -2 - r
+            U[r, i] = A[r, i] * scale[i]
+    status = np.empty(k, np.int64)
+    t_first = np.empty(k)
+    shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
+                positions)
+    for r in range(k):
+        if status[r] == FAILED:
+            return r
+        stable[r] = status[r] == STABLE
+        if stable[r]:
             s_first[r] = np.inf
             for i in range(3):
                 tips[r, i, 3] *= length
@@ -1560,17 +1518,26 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, sc
                     positions[r, j, i] *= length
         else:
             s_first[r] = t_first[r] * length  # 0 outside the chart (shape_batch)
+    return -1
 
 
 @_jit
-def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, screen_atol,
-                    status, s_first):
-    """Rod.stability in one call for physical chart points A (k, 6); status and s_first as
-    freeconf_shapes'."""
-    U, finite = _to_unit(A, scale, status)
-    if not finite:
-        return
-    t_first = np.empty(A.shape[0])
-    verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, screen_atol, status, t_first)
-    for r in range(A.shape[0]):
-        s_first[r] = np.inf if status[r] == STABLE else t_first[r] * length
+def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, stable, s_first):
+    """Rod.stability in one call for physical chart points A (k, 6); returns as
+    freeconf_shapes."""
+    k = A.shape[0]
+    U = np.empty((k, 6))
+    for r in range(k):
+        for i in range(6):
+            if not np.isfinite(A[r, i]):
+                return -2 - r
+            U[r, i] = A[r, i] * scale[i]
+    out = np.empty(k, np.int64)
+    t_first = np.empty(k)
+    verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
+    for r in range(k):
+        if out[r] < 0:
+            return r
+        stable[r] = out[r] == 1
+        s_first[r] = np.inf if stable[r] else t_first[r] * length
+    return -1

@@ -33,7 +33,6 @@ from ..tolerances import (
     ACCURATE_ATOL,
     ACCURATE_RTOL,
     CHART_TOL,
-    SCREEN_ATOL,
     SCREEN_RTOL,
     STRAIN_RTOL,
     TIP_JACOBIAN_RTOL,
@@ -166,22 +165,18 @@ class Rod:
         """
         A = points_fast(A)
         k = len(A)
-        status = np.zeros(k, np.int64)
+        stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
-        _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                           verdict_atol(rtol), SCREEN_RTOL, SCREEN_ATOL, status, s_first)
-        self._raise_for(A, status)
-        return status == _k.STABLE, s_first
+        r = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                               verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
+        self._raise_for(A, r)
+        return stable, s_first
 
-    @staticmethod
-    def _raise_for(A: np.ndarray, status: np.ndarray) -> None:
-        """Raise for the kernel's NOT_FINITE (naming the entry) or FAILED statuses."""
-        if np.any(status == _k.NOT_FINITE):
+    def _raise_for(self, A: np.ndarray, r: int) -> None:
+        if r <= -2:
             as_chart_points(A)  # raises, naming the non-finite entry
-        failed = status == _k.FAILED
-        if np.any(failed):
-            i = int(np.argmax(failed))
-            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
+        if r >= 0:
+            raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
 
     def is_stable(self, A) -> np.ndarray | bool:
         """Theorem 7 for a (6,) point (bool) or (k, 6) points (bool array); no collision test.
@@ -194,13 +189,13 @@ class Rod:
                 arr = np.asarray(A, dtype=float)
             except (TypeError, ValueError):
                 raise InvalidInputError(f"`a` must be an array of 6 numbers, got {A!r}") from None
-            st = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
-                                  VERDICT_ATOL, SCREEN_RTOL, SCREEN_ATOL)
-            if st == _k.STABLE:
-                return True
-            if st == _k.UNSTABLE or st == _k.OUTSIDE:
-                return False
-            self._raise_for(arr[None, :], np.array([st]))
+            r = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
+                                 VERDICT_ATOL, SCREEN_RTOL)
+            if r >= 0:
+                return r == 1
+            if r == -2:
+                as_chart_points(arr)  # raises with the offending entry
+            raise IntegrationError(f"integration failed for a = {arr.tolist()}")
         stable, _ = self.stability(A)
         return stable
 
@@ -213,7 +208,9 @@ class Rod:
         p = np.empty((k, 3))
         st = np.empty(k, np.int64)
         _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st)
-        self._raise_for(A, st)
+        if np.any(st == _k.FAILED):
+            i = int(np.argmax(st == _k.FAILED))
+            raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
         T = np.zeros((k, 4, 4))
         T[:, :3, :3] = _orthonormalize(R)
         T[:, :3, 3] = p * self.length
@@ -286,10 +283,12 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), SCREEN_RTOL, SCREEN_ATOL, verdict, T, J, st)
+                              pose_atol(rtol), verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
-            self._raise_for(A, st)
+            if np.any(st == _k.FAILED):
+                i = int(np.argmax(st == _k.FAILED))
+                raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
             if np.any(ok):
                 T[ok, :3, :3] = _orthonormalize(T[ok, :3, :3])
         return ok, T, J
@@ -362,15 +361,15 @@ class Rod:
         if t_nodes is None:
             t_nodes = self._nodes.setdefault(n, np.linspace(0.0, 1.0, n))
         k = len(A)
-        status = np.zeros(k, np.int64)
+        stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
-        _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                           verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, SCREEN_ATOL,
-                           t_nodes, status, s_first, tips, pos)
-        self._raise_for(A, status)
-        return status == _k.STABLE, s_first, tips, pos
+        r = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                               verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, stable,
+                               s_first, tips, pos)
+        self._raise_for(A, r)
+        return stable, s_first, tips, pos
 
 
 def _orthonormalize(R: np.ndarray) -> np.ndarray:
