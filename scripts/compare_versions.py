@@ -165,9 +165,14 @@ def compare(a: dict, b: dict) -> list[str]:
         if key.endswith("stability"):
             counts[key] = (len(x), int(np.sum(x)))
         if not same_array(x, y):
-            bad = "shape" if x.shape != y.shape else int(np.sum(x.view(np.uint8) !=
-                                                                y.view(np.uint8)))
-            diffs.append(f"points: {key} differs ({bad})")
+            if x.shape != y.shape:
+                why = f"shapes {x.shape} and {y.shape}"
+            else:
+                n_bad = int(np.sum(x.reshape(-1).view(np.uint8) != y.reshape(-1).view(np.uint8)))
+                why = f"{n_bad} bytes of {x.nbytes}"
+                if x.dtype.kind == "f" and x.size:
+                    why += f", max |difference| {np.nanmax(np.abs(x - y)):.3g}"
+            diffs.append(f"points: {key} differs ({why})")
     print(f"points: {len(pa.files)} arrays, {n_val} values compared")
     for key, (n, s) in counts.items():
         print(f"  {key}: {n} points, {s} stable")
