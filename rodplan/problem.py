@@ -1,11 +1,11 @@
-"""Problem files (CONTRACT section 4): YAML -> a validated :class:`Problem`.
+"""Problem files (the README's Problem files): YAML -> a validated :class:`Problem`.
 
 Strict: unknown keys, unknown planners or planner parameters, malformed values, non-positive
 stiffness, and a start, goal or via point that is outside the sampling box or the chart A,
 unstable or in collision all raise :class:`~rodplan.errors.ProblemError` with one line that
 names the key and the value found, e.g.::
 
-    rod.stiffness: must be three numbers > 0, got [1.0, -1.0, 1.0]
+    rod.stiffness: must be three finite numbers > 0, got [1.0, -1.0, 1.0]
     goal: not a valid configuration: unstable at t = 0.6311 (conjugate point, Theorem 7); got [...]
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -21,6 +20,8 @@ from functools import cached_property
 import numpy as np
 import yaml
 
+from . import checks
+from .checks import SEED_MAX as SEED_MAX
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
@@ -31,15 +32,12 @@ from .tolerances import RECHECK_RTOL, box_half_widths
 LOCAL_CONNECTIONS = tuple(_STRATEGIES)
 DEFAULT_PLANNER = "PRM"
 DEFAULT_TIME_LIMIT = 10.0
-#: seeds must fit OMPL's 32-bit seed (plan() passes seed + 1, as OMPL ignores 0)
-SEED_MAX = 2**32 - 2
-
 #: RECHECK_RTOL (rodplan.tolerances): the stricter stability check of start, goal, via points
 #: and every output state
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
-         "base_pose", "seed"),
+         "base_pose", "seed", "execution", "robot"),
     "rod": ("stiffness", "radius", "length"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
@@ -52,31 +50,17 @@ _REQUIRED = {
 }
 
 
-def _show(value, limit: int = 80) -> str:
-    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _fail(key: str, what: str, value) -> ProblemError:
-    return ProblemError(f"{key}: {what}, got {_show(value)}")
+    return checks.fail(key, what, value, ProblemError)
 
 
-def _is_real(x) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, bool)
-
-
-def _number(value, key: str, *, lower: float = 0.0, strict: bool = True) -> float:
-    bound = f"> {lower:g}" if strict else f">= {lower:g}"
-    if not _is_real(value) or not math.isfinite(value) or (
-        value <= lower if strict else value < lower
-    ):
-        raise _fail(key, f"must be a finite number {bound}", value)
-    return float(value)
+def _number(value, key: str, *, strict: bool = True) -> float:
+    return checks.number(value, key, strict=strict, error=ProblemError)
 
 
 def _vector(value, key: str, n: int) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == n
-            and all(_is_real(x) and math.isfinite(x) for x in value)):
+            and all(checks.is_real(x) and math.isfinite(x) for x in value)):
         raise _fail(key, f"must be a list of {n} finite numbers", value)
     return np.array(value, dtype=float)
 
@@ -130,6 +114,21 @@ class Problem:
     base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     seed: int | None = None
     source: str | None = None
+    execution: object = None  # rodplan.timing.Execution or None
+    robot: object = None  # rodplan.robot.Arm or None
+
+    @cached_property
+    def robot_check(self):
+        """The arm's part of validity (``rodplan.robot.check.RobotCheck``, its start joints
+        set from the start), or None without a robot."""
+        if self.robot is None:
+            return None
+        from .robot.check import RobotCheck
+
+        check = RobotCheck(self.robot, self.rod, self.base_pose, self.obstacles,
+                           self.freeconf.nodes_for)
+        check.set_start(self.start)
+        return check
 
     @cached_property
     def collision(self):
@@ -171,10 +170,14 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
 
     check_states: also require the start, via points and goal to lie in the box and to be
     valid configurations (FREECONF).
+
+    Loads OMPL (the planner and its parameters are checked by OMPL's registry).
     """
     p = problem
     _number(p.moment_max, "sampling.moment_max")
     _number(p.force_max, "sampling.force_max")
+    # The planner's name and params are checked against the installed OMPL's own planners,
+    # so validating (and loading) a problem loads OMPL here, once per process (about 1 s).
     from .planning.registry import check_params
 
     if not isinstance(p.planner, str):
@@ -184,15 +187,12 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
     except InvalidInputError as e:
         key = "planner.name" if str(e).startswith("unknown planner") else "planner.params"
         raise ProblemError(f"{key}: {e}") from None
-    _number(p.time_limit, "planner.time_limit")
+    checks.time_limit(p.time_limit, "planner.time_limit", error=ProblemError)
     if p.local_connection not in LOCAL_CONNECTIONS:
         raise _fail("local_connection", f"must be one of {', '.join(LOCAL_CONNECTIONS)}",
                     p.local_connection)
-    if p.seed is not None and not (
-        isinstance(p.seed, numbers.Integral) and not isinstance(p.seed, bool)
-        and 0 <= p.seed <= SEED_MAX
-    ):
-        raise _fail("seed", f"must be an integer in [0, {SEED_MAX}]", p.seed)
+    if p.seed is not None:
+        checks.seed(p.seed, "seed", error=ProblemError)
     if check_states:
         for key, a in p.points():
             _check_state(p, key, a)
@@ -216,6 +216,8 @@ def state_verdict(p: Problem, a) -> tuple[bool, str]:
     if not stable[0]:
         return False, (f"unstable at t = {s_first[0] / p.rod.length:.4g} (conjugate point, "
                        f"Theorem 7, found at rtol {RECHECK_RTOL:g})")
+    if p.robot_check is not None:
+        return p.robot_check.verdict(a)
     return True, "valid"
 
 
@@ -229,12 +231,10 @@ def _check_state(p: Problem, key: str, a: np.ndarray) -> None:
 
 
 def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool = True) -> Problem:
-    """A validated Problem from the problem file's mapping (CONTRACT section 4)."""
+    """A validated Problem from the problem file's mapping."""
     top = _mapping(data, "")
     rod_d = _mapping(top["rod"], "rod")
-    stiffness = _vector(rod_d["stiffness"], "rod.stiffness", 3)
-    if np.any(stiffness <= 0):
-        raise _fail("rod.stiffness", "must be three numbers > 0", rod_d["stiffness"])
+    stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
     radius = _number(rod_d["radius"], "rod.radius", strict=False)
     length = _number(rod_d.get("length", 1.0), "rod.length")
     rod = Rod(stiffness, radius, length)
@@ -260,7 +260,8 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     for k, v in params.items():
         if not isinstance(v, (bool, int, float, str)):
             raise _fail(f"planner.params.{k}", "must be a number, a bool or a string", v)
-    time_limit = _number(planner_d.get("time_limit", DEFAULT_TIME_LIMIT), "planner.time_limit")
+    time_limit = checks.time_limit(planner_d.get("time_limit", DEFAULT_TIME_LIMIT),
+                                   "planner.time_limit", error=ProblemError)
 
     local_connection = top.get("local_connection", "A")
 
@@ -274,11 +275,20 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         _mapping(base_d, "base_pose")
         base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
 
+    execution = robot = None
+    if top.get("execution") is not None:
+        from .timing import Execution
+
+        execution = Execution.from_spec(top["execution"])
+    if top.get("robot") is not None:
+        from .robot import Arm
+
+        robot = Arm.from_spec(top["robot"], base_dir)
     problem = Problem(
         rod=rod, moment_max=moment_max, force_max=force_max, start=start, goal=goal, via=via,
         planner=name, planner_params=dict(params), time_limit=time_limit,
         local_connection=local_connection, obstacles=obstacles, base_pose=base_pose,
-        seed=top.get("seed"),
+        seed=top.get("seed"), execution=execution, robot=robot,
     )
     return validate(problem, check_states=check_states)
 
@@ -295,6 +305,10 @@ def load_problem(path, *, check_states: bool = True) -> Problem:
             text = fh.read()
     except OSError as e:
         raise ProblemError(f"{path}: cannot read the problem file ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        line = e.object[: e.start].count(b"\n") + 1
+        raise ProblemError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} "
+                           f"at line {line}, offset {e.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:

@@ -13,6 +13,7 @@ import pytest
 
 from rodplan import InvalidInputError, Rod
 from rodplan.freeconf import FreeConf
+from rodplan.gripper_refine import refine
 from rodplan.planning import plan, registry
 from rodplan.planning._ompl import ob
 from rodplan.planning.solve import densify
@@ -204,8 +205,10 @@ def test_simplification_keeps_straight_lines(far):
     raw = plan(far, planner="PRM", time_limit=5.0, seed=2, simplify=False)
     _assert_path(far, r)
     assert r.path_length_a <= raw.path_length_a * (1 + 1e-9)
-    # the dense path is the vertices joined by the motion checker's points
+    # the dense path is the vertices joined by the motion checker's points, refined until
+    # dense in the gripper's space too
     A, flags = densify(Checker(far.freeconf, r.resolution), r.waypoints)
+    A, flags, _ = refine(far.rod, A, flags)
     assert np.array_equal(A, r.path) and np.array_equal(flags, r.is_waypoint)
 
 
@@ -279,3 +282,28 @@ def test_time_limit_and_seed_checked(figure1):
         plan(figure1, time_limit=math.inf)
     with pytest.raises(InvalidInputError):
         plan(figure1, seed=-3)
+
+
+def test_a_failure_inside_ompl_is_a_planning_error(figure1, monkeypatch, capsys, tmp_path):
+    """An ompl::Exception (a RuntimeError in Python) thrown by the planner's own code is a
+    PlanningError naming the planner: exit status 1 and one line, not a traceback."""
+    import rodplan
+    from rodplan.cli import main
+    from rodplan.planning import solve
+
+    class Failing:
+        def setProblemDefinition(self, pdef):
+            pass
+
+        def setup(self):
+            raise RuntimeError("injected ompl::Exception")
+
+    monkeypatch.setattr(solve, "make_planner", lambda *args, **kw: Failing())
+    with pytest.raises(rodplan.PlanningError,
+                       match=r"^planner PRM: OMPL failed: injected ompl::Exception$"):
+        plan(figure1, time_limit=1.0, seed=0)
+    out = tmp_path / "o"
+    assert main(["plan", figure1.source, "--out", str(out), "--quiet"]) == 1
+    assert capsys.readouterr().err == (
+        "rodplan: planner PRM: OMPL failed: injected ompl::Exception\n")
+    assert not out.exists()

@@ -9,7 +9,7 @@ The motion logic itself (segments, B-edges, dense paths) is :mod:`rodplan.motion
 never touches OMPL.
 - :mod:`.registry`: every OMPL geometric planner by name, parameters via ``params()``.
 - :mod:`.solve`: ``plan(problem) -> PlanResult``.
-- :mod:`.benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
+- :mod:`.ompl_benchmark`: ``benchmark(problem, planners, runs) -> BenchmarkResult`` with OMPL's
   ``ompl.tools.Benchmark`` (its log format).
 """
 
