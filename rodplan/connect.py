@@ -25,18 +25,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import InvalidInputError
-from .lie import se3_inverse, so3_log
+from .lie import body_residual, hat3, line_coordinates, se3_inverse
 from .mechanics import Rod
-from .mechanics.rod import CHART_TOL, VERDICT_RTOL
+from .tolerances import (
+    B_GOAL_TOL,
+    NEWTON_TOL,
+    TIP_JACOBIAN_RTOL,
+    VERDICT_RTOL,
+)
 
-B_GOAL_TOL = 1e-6
-_NEWTON_TOL = 1e-10
 #: Largest chart distance between tested points of an A-connection, for the paper's unit rod
 #: with c = (1, 1, 1); chosen by scripts/bench_resolution.py (no missed unstable stretch at
 #: 0.5 among 400 segments of the paper's box; 0.8 % missed at 1.0). See default_resolution.
@@ -67,12 +70,8 @@ class BConnection:
 
 def b_line(b_start: np.ndarray, b_goal: np.ndarray):
     """The straight line in B of section 5.5: (w, theta, v) and a function s -> beta(s)."""
-    D = se3_inverse(b_start) @ b_goal
-    rv = so3_log(D[:3, :3])
-    theta = float(np.linalg.norm(rv))
-    w = rv / theta if theta > 0.0 else np.zeros(3)
-    v = D[:3, 3].copy()
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    w, theta, v = line_coordinates(se3_inverse(b_start) @ b_goal)
+    W = hat3(w)
     W2 = W @ W
 
     def rot(s: float) -> np.ndarray:  # exp(s theta w^), Rodrigues' formula (|w| = 1 or 0)
@@ -96,28 +95,7 @@ def distance_b(b_start: np.ndarray, b_goal: np.ndarray) -> float:
     return float(np.sqrt(theta * theta + v @ v))
 
 
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of a 3x3 rotation (scipy's ``as_rotvec`` near theta = pi, a closed form
-    elsewhere: w theta = theta / (2 sin theta) vee(R - R^T))."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if c > 1.0 - 1e-8:  # theta < ~1.4e-4: theta / sin(theta) = 1 + theta^2 / 6 + ...
-        return v * (1.0 + (v @ v) / 6.0)
-    if c < -0.99:  # near pi the closed form loses accuracy
-        return Rotation.from_matrix(R).as_rotvec()
-    theta = np.arccos(c)
-    return v * (theta / np.sin(theta))
-
-
-def _residual(tip: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """vee(log(tip^-1 target)) with the rotation and translation parts of the SE(3) log
-    replaced by (rotation vector, translation in the tip frame): zero iff tip = target, and
-    its derivative along J(1) is the identity at the solution."""
-    Rt = tip[:3, :3].T
-    return np.concatenate([_rotvec(Rt @ target[:3, :3]), Rt @ (target[:3, 3] - tip[:3, 3])])
-
-
-def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float = _NEWTON_TOL):
+def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float = NEWTON_TOL):
     """Newton's method on tip(a) = target from a0 with J(1).
 
     Returns (a, converged, stable, tip, J) with the tip and J(1) at the returned a (NaN if it
@@ -129,13 +107,13 @@ def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float =
         stable, T, J = rod.tip_and_jacobian(a[None, :])
         if not stable[0]:
             return a, False, False, T[0], J[0]
-        r = _residual(T[0], target)
+        r = body_residual(target, T[0])
         if np.linalg.norm(r) < tol:
             return a, True, True, T[0], J[0]
         if it == max_iter:
             break
         try:
-            a = a + np.linalg.solve(J[0], r)
+            a = a - np.linalg.solve(J[0], r)
         except np.linalg.LinAlgError:
             break
     return a, False, True, T[0], J[0]
@@ -146,44 +124,17 @@ class TipMap:
 
     The continuation's iterates need only the tip and J(1): the stability verdict (the
     conjugate-point count, most of the cost of ``Rod.tip_and_jacobian``) is decided only at
-    the points it accepts. Same scaling to the physical rod as ``Rod.tip_and_jacobian``.
-    Returns None outside the chart or if the integration fails.
+    the points it accepts. ``Rod.tip_and_jacobian(a, rtol, verdict=False)`` for one point;
+    returns None outside the chart or if the integration fails.
     """
 
     def __init__(self, rod: Rod, rtol: float):
-        from .mechanics import kernel
-
-        self._k = kernel
         self.rod = rod
         self.rtol = float(rtol)
-        self._ci = 1.0 / rod.stiffness
-        L = rod.length
-        self._rows = np.array([1.0, 1.0, 1.0, L, L, L])
-        self._cols = np.array([L, L, L, L * L, L * L, L * L])
-        self._y = np.empty(kernel.NY)
-        self._t = np.empty(0)
-        self._out = np.empty((0, 1))
-        self._info = np.zeros(4)
-        self._conj = np.empty(0)
 
     def __call__(self, a: np.ndarray):
-        k = self._k
-        u = a * self._cols
-        c = self._ci
-        nu2 = ((u[1] * c[1]) ** 2 + (u[2] * c[2]) ** 2 + (u[5] * c[1]) ** 2
-               + (u[4] * c[2]) ** 2)  # Rod.abnormal_distance, squared
-        if not nu2 > CHART_TOL * CHART_TOL:
-            return None
-        st = k.integrate(u, self._ci, self.rtol, self.rtol * 1e-2, k.OPT_POSE,
-                         self._t, 0, 1, self._y, self._out, self._info, self._conj)
-        y = self._y
-        if st == k.FAILED or not np.all(np.isfinite(y)):
-            return None
-        T = np.eye(4)
-        T[:3, :3] = y[k.I_R:k.I_R + 9].reshape(3, 3)
-        T[:3, 3] = y[k.I_P:k.I_P + 3] * self.rod.length
-        J = (self._rows[:, None] * y[k.I_J:k.I_J + 36].reshape(6, 6)) * self._cols[None, :]
-        return T, J
+        ok, T, J = self.rod.tip_and_jacobian(a, self.rtol, verdict=False)
+        return (T[0], J[0]) if ok[0] else None
 
 
 def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_iter: int = 8):
@@ -197,7 +148,7 @@ def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_
         if ev is None:
             return None
         T, J = ev
-        r = _residual(T, target)
+        r = body_residual(target, T)
         nr = float(np.sqrt(r[:3] @ r[:3] + (r[3:] @ r[3:]) / (L * L)))
         if nr < tol:
             return a, T, J
@@ -205,7 +156,7 @@ def _correct(tipmap: TipMap, a: np.ndarray, target: np.ndarray, tol: float, max_
             return None
         prev = nr
         try:
-            a = a + np.linalg.solve(J, r)
+            a = a - np.linalg.solve(J, r)
         except np.linalg.LinAlgError:
             return None
     return None
@@ -280,7 +231,7 @@ def _dense_check(tipmap, beta, s, alpha, slopes, check_batch, resolution, tol) -
 
 
 def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
-              ds_min: float = 1e-4, *, tol: float = _NEWTON_TOL, rtol: float = 1e-9,
+              ds_min: float = 1e-4, *, tol: float = NEWTON_TOL, rtol: float = TIP_JACOBIAN_RTOL,
               verdict_rtol: float | None = None, check_batch=None,
               resolution: float | None = None) -> BConnection:
     """Try to B-connect two stable chart points (paper section 5.5); see the module docstring.
@@ -394,12 +345,42 @@ def a_line(a_start, a_goal, n: int) -> np.ndarray:
     return np.asarray(a_start, float)[None, :] * (1 - s) + np.asarray(a_goal, float)[None, :] * s
 
 
+def line_points(a_start, a_goal, resolution: float) -> np.ndarray:
+    """The tested points of the straight line in the chart (the A-connection): a_start +
+    (j / n) (a_goal - a_start), j = 0..n, n = max(1, ceil(|a_goal - a_start| / resolution)),
+    so consecutive points are at most ``resolution`` apart; (n + 1, 6), both ends included.
+    Every test of a straight line in A (the planner's motion validator, the experiment, the
+    configs) tests these points."""
+    a_start = np.asarray(a_start, float)
+    a_goal = np.asarray(a_goal, float)
+    n = max(1, math.ceil(float(np.linalg.norm(a_goal - a_start)) / resolution))
+    return a_line(a_start, a_goal, n + 1)
+
+
+def line_valid(check, a_start, a_goal, resolution: float, *, ends: bool = True,
+               chunk: int | None = None) -> bool:
+    """Is the straight line from a_start to a_goal valid (A-connected) at the points of
+    :func:`line_points`?
+
+    check: (k, 6) -> ok (k,). ends False leaves out the two end points (known to be valid).
+    chunk: test the points in order, ``chunk`` at a time, stopping at the first invalid one
+    (None: all in one batch).
+    """
+    P = line_points(a_start, a_goal, resolution)
+    if not ends:
+        P = P[1:-1]
+    if chunk is None:
+        return bool(np.all(check(P)))
+    for i in range(0, len(P), chunk):
+        if not np.all(check(P[i:i + chunk])):
+            return False
+    return True
+
+
 def a_connected(check_batch, a_start, a_goal, resolution: float) -> bool:
-    """Is the straight line valid at points no farther apart than ``resolution`` in the chart?
+    """Is the straight line valid at points no farther apart than ``resolution`` in the chart
+    (:func:`line_valid`, both ends included)?
 
     check_batch: (k, 6) -> (ok (k,), tips), e.g. ``FreeConf.check_batch``.
     """
-    d = float(np.linalg.norm(np.asarray(a_goal, float) - np.asarray(a_start, float)))
-    n = max(2, int(np.ceil(d / resolution)) + 1)
-    ok, _ = check_batch(a_line(a_start, a_goal, n))
-    return bool(np.all(ok))
+    return line_valid(lambda P: check_batch(P)[0], a_start, a_goal, resolution)

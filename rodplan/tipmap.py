@@ -92,7 +92,7 @@ def default_box(rod) -> np.ndarray:
     is moment_max = 2 pi k / L, force_max = 100 k / L^2 (exact for c = k (1, 1, 1); for other
     ratios the largest, bending, stiffness sets the scale). Problems that leave ``sampling``
     out sample this box."""
-    from .mechanics.equilibria import default_box as _box
+    from .mechanics.equilibria_at_tip import default_box as _box
 
     return _box(rod)
 

@@ -5,7 +5,7 @@ Poses: the tips of stable points drawn uniformly from the paper's box (c = (1, 1
 For each pose:
 
 1. baseline (the first ``--baseline-poses`` poses): the previous search,
-   ``rodplan.mechanics.equilibria.equilibria_at`` (Levenberg-Marquardt from random stable
+   ``rodplan.mechanics.equilibria_at_tip.equilibria_at`` (Levenberg-Marquardt from random stable
    starts), asked for 16, timed in the same run;
 2. the map search: time to the first equilibrium (``tipmap.iter_equilibria``), and to all it
    finds (``Rod.equilibria_at(b, count=16)``, each answer confirmed by ``Rod.equilibrium``);
@@ -75,7 +75,7 @@ def main() -> None:
         b = rod.tip(a0)
         row = {"pose": j}
         if j < args.baseline_poses:
-            from rodplan.mechanics.equilibria import equilibria_at as old
+            from rodplan.mechanics.equilibria_at_tip import equilibria_at as old
 
             t = time.perf_counter()
             E_old = old(rod, b, count=16, rng=np.random.default_rng(j))

@@ -31,8 +31,9 @@ import numpy as np
 from rodplan import Rod
 from rodplan.connect import a_connected
 from rodplan.problem import Problem, state_verdict
+from rodplan.tolerances import PAPER_FORCE_MAX, PAPER_MOMENT_MAX
 
-BOX = (2 * np.pi, 100.0)
+BOX = (PAPER_MOMENT_MAX, PAPER_FORCE_MAX)
 RADIUS = 0.01
 REFERENCE = 0.05  # resolution of the straight-line tests here (finer than the planner's)
 
@@ -180,7 +181,7 @@ def figure8(rng, want: int, tries: int) -> tuple[np.ndarray, list[str]]:
         try:
             E = rod.equilibria_at(rod.tip(a0), count=12, rng=rng)
         except np.linalg.LinAlgError:
-            # equilibria.py's first body_residual also takes the NaN tips of starts that
+            # equilibria_at_tip.py's first body_residual also takes the NaN tips of starts that
             # is_stable accepts but tip_and_jacobian (rtol 1e-10) does not: skip this tip
             continue
         E = np.array([e for e in E if state_verdict(p, e)[0]]).reshape(-1, 6)

@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernel import _A, _B, _E, SCALE_ROT, SCALE_TRANS, _dense, _jit
+from ._kernel import _A, _B, _E, SCALE_ROT, SCALE_TRANS, _dense, _jit
 
 NY = 24
 I_MU, I_M, I_J, I_Q = 0, 3, 12, 21

@@ -42,14 +42,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .. import checks
 from ..errors import InvalidInputError
 from ..jobs import Job, run_job
+from ..motion import LOCAL_CONNECTIONS
 from ..problem import Problem
 from ._ompl import og, ot
-from .bconnection import densify_b
 from .registry import VALID_MILESTONES, make_planner, planner_class
 from .solve import _Run, seed_rngs
 from .validity import default_resolution
@@ -222,8 +220,9 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
     seed = checks.seed(seed, "`seed`")
     res = (default_resolution(problem.rod) if resolution is None
            else checks.number(resolution, "`resolution`"))
-    b_connection = problem.local_connection == "B"
-    simplify = bool(simplify) and not b_connection
+    # OMPL's simplifySolution shortcuts by interpolating along segments: straight lines in A only
+    strategy = LOCAL_CONNECTIONS[problem.local_connection]
+    simplify = bool(simplify) and strategy.interpolating_shortcuts
     out = BenchmarkResult(log="", planners=planners, runs_per_planner=int(runs),
                           time_limit=limit, seed=int(seed), simplify=simplify,
                           local_connection=problem.local_connection, resolution=res)
@@ -354,11 +353,7 @@ def _record(problem, run, books, ss, props) -> None:
     props["valid segment fraction REAL"] = _num(books.valid_fraction())
     if ss.haveSolutionPath():
         W = run.chart.path_to_array(ss.getSolutionPath())
-        if problem.local_connection == "B":
-            A, _, why = densify_b(run.checker, problem.rod, W)
-            length = math.nan if why else float(np.linalg.norm(np.diff(A, axis=0), axis=1).sum())
-        else:
-            length = float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
+        length = run.strategy.path_length_a(run.checker, problem.rod, W)
         props["path length in A REAL"] = _num(length)
 
 

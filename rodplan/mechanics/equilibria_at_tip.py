@@ -1,4 +1,4 @@
-"""Equilibria with a given tip pose: solve tip(a) = b for a, from many starts (CONTRACT 6).
+"""Equilibria with a given tip pose: solve tip(a) = b for a, from many starts.
 
 The map a -> b = tip(a) is a local diffeomorphism on the stable set (paper Theorem 8), and a
 given b has several stable preimages (paper Figs. 1 and 8). They are found by
@@ -19,33 +19,22 @@ solutions closer than ``MERGE_TOL`` (relative) are merged; each returned a has a
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
-from .rod import ACCURATE_RTOL
+from ..lie import body_residual
+from ..tolerances import ACCURATE_RTOL, MERGE_TOL, TIP_TOL, paper_box
 
-TIP_TOL = 1e-8
-MERGE_TOL = 1e-6
+__all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_at"]
 #: starts drawn per round, and the most rounds tried
 STARTS_PER_ROUND = 48
 MAX_ROUNDS = 4
 MAX_ITER = 60
 
 
-def body_residual(target: np.ndarray, tips: np.ndarray) -> np.ndarray:
-    """(k, 6) r = (rotation vector of R_E, p_E) with E = target^-1 tip, for tips (k, 4, 4)."""
-    Rt = target[:3, :3].T
-    RE = np.einsum("ij,kjl->kil", Rt, tips[:, :3, :3])
-    pE = np.einsum("ij,kj->ki", Rt, tips[:, :3, 3] - target[:3, 3])
-    return np.concatenate([Rotation.from_matrix(RE).as_rotvec(), pE], axis=1)
-
-
 def default_box(rod) -> np.ndarray:
     """(6,) half widths of the start box: the paper's |m| <= 2 pi, |f| <= 100 for the unit rod
     of stiffness 1, scaled to the rod (m ~ c / L, f ~ c / L^2)."""
-    c = float(np.max(rod.stiffness))
-    L = rod.length
-    return np.array([2 * np.pi * c / L] * 3 + [100.0 * c / L**2] * 3)
+    return paper_box(float(np.max(rod.stiffness)), rod.length)
 
 
 def _stable_starts(rod, box, rng, n, max_draws=200_000) -> np.ndarray:
