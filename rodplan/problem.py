@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-import yaml
 
 from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
+from .problem_file import finite_float, load_yaml, number_hint, short_repr
 
 #: local connection strategies (paper section 5.5): straight lines in the chart A, or in B
 LOCAL_CONNECTIONS = ("A", "B")
@@ -37,6 +37,12 @@ SEED_MAX = 2**32 - 2
 #: pair of conjugate points in about 1 of 500 stable samples of the paper's box; 1e-6 finds
 #: them (their verdicts agree with ``Rod.equilibrium``'s)
 RECHECK_RTOL = 1e-6
+#: largest half width of the sampling box: OMPL's distances are square roots of sums of
+#: squared coordinate differences, which overflow to inf from about 2.7e153 (six coordinates,
+#: differences up to twice the bound); 1e100 keeps them finite with room to spare. Chart points
+#: that large are never stable (the rod would wind about 1e99 times), so no box worth planning
+#: in is refused.
+SAMPLING_MAX = 1e100
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
@@ -53,33 +59,26 @@ _REQUIRED = {
 }
 
 
-def _show(value, limit: int = 80) -> str:
-    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _fail(key: str, what: str, value) -> ProblemError:
-    return ProblemError(f"{key}: {what}, got {_show(value)}")
+    return ProblemError(f"{key}: {what}, got {short_repr(value)}{number_hint(value)}")
 
 
-def _is_real(x) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, bool)
-
-
-def _number(value, key: str, *, lower: float = 0.0, strict: bool = True) -> float:
+def _number(value, key: str, *, lower: float = 0.0, strict: bool = True,
+            upper: float = math.inf) -> float:
     bound = f"> {lower:g}" if strict else f">= {lower:g}"
-    if not _is_real(value) or not math.isfinite(value) or (
-        value <= lower if strict else value < lower
-    ):
+    if upper < math.inf:
+        bound += f" and <= {upper:g}"
+    x = finite_float(value)
+    if x is None or (x <= lower if strict else x < lower) or x > upper:
         raise _fail(key, f"must be a finite number {bound}", value)
-    return float(value)
+    return x
 
 
 def _vector(value, key: str, n: int) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == n
-            and all(_is_real(x) and math.isfinite(x) for x in value)):
+            and all(finite_float(x) is not None for x in value)):
         raise _fail(key, f"must be a list of {n} finite numbers", value)
-    return np.array(value, dtype=float)
+    return np.array([float(x) for x in value])
 
 
 def _mapping(value, key: str) -> dict:
@@ -90,7 +89,7 @@ def _mapping(value, key: str) -> dict:
         if k not in _KEYS[key]:
             where = f"{prefix}{k}" if isinstance(k, str) else key or "problem"
             raise ProblemError(
-                f"{where}: unknown key {k!r}; valid keys{' of ' + key if key else ''}: "
+                f"{where}: unknown key {short_repr(k)}; valid keys{' of ' + key if key else ''}: "
                 f"{', '.join(_KEYS[key])}"
             )
     for k in _REQUIRED.get(key, ()):
@@ -174,8 +173,8 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
     valid configurations (FREECONF).
     """
     p = problem
-    _number(p.moment_max, "sampling.moment_max")
-    _number(p.force_max, "sampling.force_max")
+    _number(p.moment_max, "sampling.moment_max", upper=SAMPLING_MAX)
+    _number(p.force_max, "sampling.force_max", upper=SAMPLING_MAX)
     from .planning.registry import check_params
 
     if not isinstance(p.planner, str):
@@ -241,8 +240,8 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     rod = Rod(stiffness, radius, length)
 
     box = _mapping(top["sampling"], "sampling")
-    moment_max = _number(box["moment_max"], "sampling.moment_max")
-    force_max = _number(box["force_max"], "sampling.force_max")
+    moment_max = _number(box["moment_max"], "sampling.moment_max", upper=SAMPLING_MAX)
+    force_max = _number(box["force_max"], "sampling.force_max", upper=SAMPLING_MAX)
 
     start = _vector(top["start"], "start", 6)
     goal = _vector(top["goal"], "goal", 6)
@@ -296,13 +295,7 @@ def load_problem(path, *, check_states: bool = True) -> Problem:
             text = fh.read()
     except OSError as e:
         raise ProblemError(f"{path}: cannot read the problem file ({e.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or "syntax error"
-        raise ProblemError(f"{path}: not valid YAML{where}: {problem}") from None
+    data = load_yaml(text, path)
     if data is None:
         raise ProblemError(f"{path}: the problem file is empty")
     problem = problem_from_dict(data, os.path.dirname(os.path.abspath(path)),

@@ -48,7 +48,7 @@ class ObstacleHit:
     index: int
     kind: str
     s: float
-    inside: bool = False  # wholly inside a closed mesh
+    inside: bool = False  # wholly inside (a closed mesh, or a primitive too large for FCL)
 
     def reason(self) -> str:
         where = "inside" if self.inside else f"at s = {self.s:.4g}"
@@ -247,12 +247,11 @@ class RodCollision:
         return self._inside(P, last, segs[-1])
 
     def _inside(self, P, o, seg) -> ObstacleHit | None:
-        """A centre line that reaches a closed mesh's box but not its surface: inside or not."""
+        """A centre line that reaches an obstacle's box but not its surface: inside it or not
+        (closed meshes; primitives too large for FCL, Obstacle.contains_local)."""
         ob = self.obstacles[o]
-        if ob.kind != "mesh" or not ob.closed:
-            return None
         x = self._T_local[o, :, :3] @ P[seg] + self._T_local[o, :, 3]
-        if inside_closed_mesh(ob.vertices, ob.faces, x[None])[0]:
+        if ob.contains_local(x):
             return ObstacleHit(o, ob.kind, seg * self._ds(len(P)), inside=True)
         return None
 

@@ -325,11 +325,13 @@ def obstacle_candidates(P, T_local, lo, hi, kind, prm, box_lo, box_hi, r, out):
                 if hit:
                     kd = kind[o]
                     lim = (R_ + r) * (1.0 + 1e-9)
+                    # "not >=": a distance that overflowed to nan (an obstacle of size 1e120
+                    # squares to inf) is no proof of being apart
                     if kd == K_SPHERE:
-                        hit = _point_seg2(ax0, a, b) < lim * lim
+                        hit = not _point_seg2(ax0, a, b) >= lim * lim
                     elif kd == K_CAPSULE or kd == K_CYLINDER:
                         # a cylinder lies inside the capsule with its radius and axis
-                        hit = seg_seg(a, b, ax0, ax1)[0] < lim * lim
+                        hit = not seg_seg(a, b, ax0, ax1)[0] >= lim * lim
                 out[k, o, i] = hit
 
 

@@ -3,11 +3,13 @@ outside for closed meshes (generalised winding number)."""
 
 from __future__ import annotations
 
+import io
 import os
 
 import numpy as np
 
 from ..errors import ProblemError
+from ..problem_file import short_repr
 
 #: file types read with trimesh
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off")
@@ -29,7 +31,13 @@ def load_mesh_file(path: str, where: str) -> tuple[np.ndarray, np.ndarray]:
     import trimesh  # imported here: only problems with mesh files need it
 
     try:
-        mesh = trimesh.load(path, force="mesh", process=True)
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as e:
+        raise ProblemError(f"{where}: cannot read {path!r} ({e.strerror})") from None
+    try:
+        mesh = trimesh.load(io.BytesIO(_ascii_text(data, suffix)), file_type=suffix[1:],
+                            force="mesh", process=True)
         V = np.asarray(mesh.vertices, dtype=float)
         F = np.asarray(mesh.faces, dtype=np.int64)
     except Exception as exc:  # noqa: BLE001 - any failure of the reader is bad input here
@@ -40,13 +48,42 @@ def load_mesh_file(path: str, where: str) -> tuple[np.ndarray, np.ndarray]:
     return check_mesh(V, F, where)
 
 
+#: every byte >= 0x80 -> b"?"
+_NON_ASCII = bytes(range(128)) + b"?" * 128
+
+
+def _ascii_text(data: bytes, suffix: str) -> bytes:
+    """The file's bytes with the text parts made valid UTF-8.
+
+    The text formats' syntax (OBJ, OFF, ASCII STL, PLY headers) is ASCII; bytes >= 0x80 can only
+    stand in comments and names, which carry no geometry. trimesh decodes text as UTF-8 and,
+    when that fails, guesses the encoding with the optional package charset_normalizer: a
+    dependency for a guess that cannot change a single vertex. Instead, a file that is not
+    UTF-8 has each such byte replaced by '?' in its text parts (binary STL and the binary body
+    of a PLY file are left as they are).
+    """
+    try:
+        data.decode("utf-8")
+        return data
+    except UnicodeDecodeError:
+        pass
+    if suffix == ".stl" and len(data) >= 84 and \
+            len(data) == 84 + 50 * int.from_bytes(data[80:84], "little"):
+        return data  # binary STL
+    if suffix == ".ply":
+        end = data.find(b"end_header")
+        if end >= 0:
+            return data[:end].translate(_NON_ASCII) + data[end:]
+    return data.translate(_NON_ASCII)
+
+
 def check_mesh(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
     """Validated (vertices (v, 3) float, faces (f, 3) int) or a ProblemError naming the field."""
     try:
         V = np.asarray(vertices, dtype=float)
     except (TypeError, ValueError):
         raise ProblemError(
-            f"{where}.vertices: must be a list of [x, y, z], got {vertices!r}") from None
+            f"{where}.vertices: must be a list of [x, y, z], got {short_repr(vertices)}") from None
     if V.ndim != 2 or V.shape[1] != 3 or len(V) < 3 or not np.all(np.isfinite(V)):
         raise ProblemError(
             f"{where}.vertices: must be at least 3 points [x, y, z] of finite numbers, "
@@ -56,7 +93,8 @@ def check_mesh(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
         Fa = np.asarray(faces)
         F = Fa.astype(np.int64)
     except (TypeError, ValueError):
-        raise ProblemError(f"{where}.faces: must be a list of [i, j, k], got {faces!r}") from None
+        raise ProblemError(f"{where}.faces: must be a list of [i, j, k], got {short_repr(faces)}"
+                           ) from None
     if F.ndim != 2 or F.shape[1] != 3 or len(F) < 1 or np.any(Fa != F):
         raise ProblemError(
             f"{where}.faces: must be at least one triple [i, j, k] of integers, got shape {F.shape}"

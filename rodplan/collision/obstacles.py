@@ -20,7 +20,6 @@ relative to the problem file's directory. A closed, consistently oriented mesh i
 
 from __future__ import annotations
 
-import numbers
 import os
 from dataclasses import dataclass, field
 
@@ -29,8 +28,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError, ProblemError
+from ..problem_file import finite_float, number_hint, short_repr
 from . import geometry as _g
-from .meshes import check_mesh, is_closed, load_mesh_file
+from .meshes import check_mesh, inside_closed_mesh, is_closed, load_mesh_file
 
 QUATERNION_TOL = 1e-3
 
@@ -114,6 +114,31 @@ class Obstacle:
             return self.vertices.min(axis=0), self.vertices.max(axis=0)
         return -h, h
 
+    def contains_local(self, x: np.ndarray) -> bool:
+        """Whether a point x (3,) in the obstacle's local frame lies inside it (closed meshes:
+        winding number; open meshes have no inside).
+
+        The exact test behind the narrow phase: FCL's GJK finds a capsule deep inside a box or
+        capsule of size 1e80 or more to be free (its arithmetic overflows there), so a rod
+        inside a huge obstacle is found here instead. No squares of the obstacle's size are
+        formed for boxes, and for the round kinds a square that overflows is inf, which is
+        still the right comparison.
+        """
+        x = np.asarray(x, dtype=float)
+        if self.kind == "box":
+            return bool(np.all(np.abs(x) <= 0.5 * self.size))
+        if self.kind == "sphere":
+            return bool(x @ x <= self.radius * self.radius)
+        h = 0.5 * self.length
+        if self.kind == "cylinder":
+            return bool(x[0] * x[0] + x[1] * x[1] <= self.radius * self.radius
+                        and abs(x[2]) <= h)
+        if self.kind == "capsule":
+            z = min(max(x[2], -h), h)
+            d = x - np.array([0.0, 0.0, z])
+            return bool(d @ d <= self.radius * self.radius)
+        return self.closed and bool(inside_closed_mesh(self.vertices, self.faces, x[None])[0])
+
     def kernel_code(self) -> tuple[int, float, float]:
         """(kind code, R, half length) for :func:`geometry.obstacle_candidates`."""
         return {
@@ -153,10 +178,11 @@ def _number(spec, key, where, *, positive=True):
     if key not in spec:
         raise ProblemError(f"{where}.{key}: missing (a number > 0)")
     v = spec[key]
-    ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and np.isfinite(v)
-    if not ok or (positive and v <= 0):
-        raise ProblemError(f"{where}.{key}: must be a number > 0, got {v!r}")
-    return float(v)
+    x = finite_float(v)
+    if x is None or (positive and x <= 0):
+        raise ProblemError(f"{where}.{key}: must be a finite number > 0, got {short_repr(v)}"
+                           f"{number_hint(v)}")
+    return x
 
 
 def _vector(spec, key, where, n, *, positive=False, required=True, default=None):
@@ -166,12 +192,13 @@ def _vector(spec, key, where, n, *, positive=False, required=True, default=None)
         return default
     v = spec[key]
     ok = (isinstance(v, (list, tuple)) and len(v) == n
-          and all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in v))
-    arr = np.asarray(v, dtype=float) if ok else None
-    if not ok or not np.all(np.isfinite(arr)):
-        raise ProblemError(f"{where}.{key}: must be {n} finite numbers, got {v!r}")
+          and all(finite_float(x) is not None for x in v))
+    if not ok:
+        raise ProblemError(f"{where}.{key}: must be {n} finite numbers, got {short_repr(v)}"
+                           f"{number_hint(v)}")
+    arr = np.array([float(x) for x in v])
     if positive and np.any(arr <= 0):
-        raise ProblemError(f"{where}.{key}: must be {n} numbers > 0, got {v!r}")
+        raise ProblemError(f"{where}.{key}: must be {n} numbers > 0, got {short_repr(v)}")
     return arr
 
 
@@ -218,7 +245,7 @@ def _mesh(spec, where, base_dir):
     if has_file:
         f = spec["file"]
         if not isinstance(f, str) or not f:
-            raise ProblemError(f"{where}.file: must be a file name, got {f!r}")
+            raise ProblemError(f"{where}.file: must be a file name, got {short_repr(f)}")
         path = f if os.path.isabs(f) else os.path.join(base_dir or ".", f)
         V, F = load_mesh_file(path, f"{where}.file")
         return dict(vertices=V, faces=F, closed=is_closed(F)), ("file",)
@@ -238,11 +265,11 @@ def obstacle_from_spec(spec, index: int, base_dir: str | None = None) -> Obstacl
     """One obstacle from its problem-file dict; ProblemError naming obstacles[index].field."""
     where = f"obstacles[{index}]"
     if not isinstance(spec, dict):
-        raise ProblemError(f"{where}: must be a mapping with `type`, got {spec!r}")
+        raise ProblemError(f"{where}: must be a mapping with `type`, got {short_repr(spec)}")
     kind = spec.get("type")
-    if kind not in OBSTACLE_TYPES:
+    if not isinstance(kind, str) or kind not in OBSTACLE_TYPES:
         raise ProblemError(
-            f"{where}.type: unknown obstacle type {kind!r}; valid types: "
+            f"{where}.type: unknown obstacle type {short_repr(kind)}; valid types: "
             f"{', '.join(OBSTACLE_TYPES)}"
         )
     fields, used = OBSTACLE_TYPES[kind](spec, where, base_dir)
@@ -267,5 +294,5 @@ def obstacles_from_spec(specs, base_dir: str | None = None) -> list[Obstacle]:
     if specs is None:
         return []
     if not isinstance(specs, (list, tuple)):
-        raise ProblemError(f"obstacles: must be a list, got {specs!r}")
+        raise ProblemError(f"obstacles: must be a list, got {short_repr(specs)}")
     return [obstacle_from_spec(s, i, base_dir) for i, s in enumerate(specs)]

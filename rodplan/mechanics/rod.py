@@ -24,6 +24,7 @@ from 1e-1 to that tolerance.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -64,6 +65,24 @@ def _check_scalar(name: str, value, *, positive: bool) -> float:
     if not np.isfinite(x) or (x <= 0.0 if positive else x < 0.0):
         bound = "> 0" if positive else ">= 0"
         raise InvalidInputError(f"`{name}` must be a finite number {bound}, got {value!r}")
+    return x
+
+
+#: the relative integration tolerances accepted: below 1e-14 the step controller works against
+#: rounding (1e-16 takes 300 times as long as 1e-15, 0 divides by zero); above 0.1 its error
+#: estimates no longer bound the error (at 0.1 the tip is off by 1e-2)
+RTOL_RANGE = (1e-14, 0.1)
+
+
+def check_rtol(rtol) -> float:
+    """A relative tolerance in ``RTOL_RANGE`` (InvalidInputError naming `rtol` otherwise)."""
+    lo, hi = RTOL_RANGE
+    try:
+        x = float(rtol)
+    except (TypeError, ValueError, OverflowError):
+        x = math.nan
+    if isinstance(rtol, bool) or not lo <= x <= hi:
+        raise InvalidInputError(f"`rtol` must be a number in [{lo:g}, {hi:g}], got {rtol!r}")
     return x
 
 
@@ -157,6 +176,7 @@ class Rod:
         about 0.02 of the length).
         """
         A = points_fast(A)
+        rtol = check_rtol(rtol)
         k = len(A)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
@@ -213,6 +233,7 @@ class Rod:
     # ---- the whole equilibrium ----
     def equilibrium(self, a, n: int = 101, rtol: float = ACCURATE_RTOL) -> Equilibrium:
         """The equilibrium for chart point a, with ``n`` nodes evenly spaced in s."""
+        rtol = check_rtol(rtol)
         A, single = as_chart_points(a)
         if not single:
             raise InvalidInputError(f"`a` must have shape (6,), got shape {np.shape(a)}")
@@ -265,6 +286,7 @@ class Rod:
         For Newton's method on tip(a) = b and the B-connection of paper section 5.5.
         """
         A, _ = as_chart_points(A)
+        rtol = check_rtol(rtol)
         U = self.to_unit(A)
         k = len(A)
         R = np.full((k, 3, 3), np.nan)
@@ -308,6 +330,7 @@ class Rod:
         0 outside the chart.
         """
         A = points_fast(A)
+        rtol = check_rtol(rtol)
         n = int(n)
         t_nodes = self._nodes.get(n)
         if t_nodes is None:
