@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .errors import InvalidInputError, RodplanError
+from .errors import InvalidInputError, RodplanError, Terminated
 
 EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -100,9 +101,11 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
 
 
 def _plan_run(args: argparse.Namespace) -> int:
+    from .atomic import check_output_dir
     from .export import write_result
     from .planning import plan
     from .planning.registry import planner_class
+    from .planning.solve import check_resolution
     from .problem import load_problem
 
     problem = load_problem(args.problem)
@@ -115,6 +118,8 @@ def _plan_run(args: argparse.Namespace) -> int:
             _err(f"note: planner.params of the file are for {problem.planner}; not used "
                  f"with --planner {args.planner}")
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.problem))[0])
+    check_output_dir(out)  # before planning, not after
+    check_resolution(problem, args.resolution, "--resolution")
     progress = _Progress(args.quiet)
     result = plan(problem, planner=args.planner, time_limit=args.time, seed=args.seed,
                   simplify=not args.no_simplify, resolution=args.resolution, progress=progress)
@@ -207,9 +212,16 @@ def _load_command_modules() -> None:
                 raise
 
 
+def _terminate(signum, frame) -> None:
+    """SIGTERM -> Terminated, so that outputs being written are cleaned up on the way out."""
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rodplan`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         return COMMANDS[args.command].run(args)
     except InvalidInputError as e:
@@ -221,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _err("interrupted")
         return 130
+    except Terminated:
+        _err("terminated")
+        return 128 + signal.SIGTERM
     except BrokenPipeError:  # stdout closed early (`rodplan planners | head`)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_NOT_SOLVED

@@ -23,3 +23,9 @@ class IntegrationError(RodplanError, RuntimeError):
 
 class PlanningError(RodplanError, RuntimeError):
     """The planner could not be set up or failed while planning."""
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: ``rodplan.cli`` turns the signal into this exception, so that the
+    ``finally`` blocks on the way out remove temporary files (not a RodplanError: nothing
+    should catch it as an error)."""

@@ -1,4 +1,5 @@
-"""Output files of ``rodplan plan`` (CONTRACT section 5), written whole or not at all.
+"""Output files of ``rodplan plan``: written as one set (:func:`write_result`) and read back
+(:func:`read_result`, used by ``rodplan show``).
 
 - ``path.csv``: ``s,waypoint,a1,...,a6``, one row per state of the dense path (first row the
   start, last row the goal for an exact solution); ``waypoint`` 1 on the planner's vertices.
@@ -9,10 +10,14 @@
 - ``shapes.npz``: ``positions`` (k, n, 3), the rod's centre line at every row of path.csv in
   the world frame; also ``s`` (k,) and ``a`` (k, 6).
 
-Atomicity: every file is first written to a temporary file in the output directory and the
-set is renamed into place only once all are written; on any failure the temporaries are
-removed and no output file is touched. Without a path (not solved) only summary.json is
-written, and path files of an earlier run in the same directory are removed.
+The set changes as one (:func:`rodplan.atomic.write_set`: a fresh directory swapped in for
+the old one; other files in the directory are kept). Without a path (not solved) only
+summary.json is written, and the path files of an earlier run in the same directory are
+removed if rodplan wrote them (they are kept otherwise).
+
+The reader checks what the writer promises: the four files, path.csv's header, eight finite
+columns in path.csv and gripper.tum, unit quaternions, finite centre lines, the same number
+of rows in all three and the same s in path.csv and gripper.tum.
 """
 
 from __future__ import annotations
@@ -21,16 +26,20 @@ import io
 import json
 import math
 import os
-import tempfile
+import zipfile
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .atomic import write_set
 from .errors import InvalidInputError
 from .lie import quaternion_xyzw_from_rotation
 
 PATH_FILES = ("path.csv", "gripper.tum", "shapes.npz")
 SUMMARY_FILE = "summary.json"
+#: the files of a plan's output directory, in the order they are described above
+OUTPUT_FILES = (*PATH_FILES, SUMMARY_FILE)
 CSV_HEADER = "s,waypoint,a1,a2,a3,a4,a5,a6"
 
 
@@ -142,46 +151,13 @@ def _write_text(text: str) -> Callable[[str], None]:
     return write
 
 
-def write_atomically(out_dir: str, writers: dict[str, Callable[[str], None]],
-                     remove: tuple[str, ...] = ()) -> list[str]:
-    """Write each file name -> writer(temp_path) into out_dir, all or none; then delete the
-    names in ``remove``. Returns the paths written."""
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        raise InvalidInputError(f"--out {out_dir}: cannot create the directory ({e.strerror})") \
-            from None
-    temps: dict[str, str] = {}
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        for name, write in writers.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out_dir)
-            os.close(fd)
-            temps[name] = tmp
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
-            write(tmp)
-        for name, tmp in temps.items():
-            os.replace(tmp, os.path.join(out_dir, name))
-    except BaseException:
-        for tmp in temps.values():
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        raise
-    for name in remove:
-        p = os.path.join(out_dir, name)
-        if os.path.exists(p):
-            os.unlink(p)
-    return [os.path.join(out_dir, n) for n in writers]
-
-
 def write_result(out_dir, result, problem=None) -> list[str]:
-    """Write the output files of a PlanResult into out_dir (module docstring)."""
+    """Write the output files of a PlanResult into out_dir as one set (module docstring)."""
     out_dir = os.fspath(out_dir)
     summ = summary(result, problem)
     writers = {SUMMARY_FILE: _write_text(json.dumps(summ, indent=2) + "\n")}
     if len(result.path) == 0:
-        return write_atomically(out_dir, writers, remove=PATH_FILES)
+        return write_set(out_dir, writers, drop=PATH_FILES)
     note = f"planner {result.planner}, seed {result.seed}, exact {str(result.exact).lower()}"
     writers = {
         "path.csv": _write_text(path_csv(result.s, result.is_waypoint, result.path)),
@@ -190,4 +166,133 @@ def write_result(out_dir, result, problem=None) -> list[str]:
                                            a=result.path),
         **writers,
     }
-    return write_atomically(out_dir, writers)
+    return write_set(out_dir, writers)
+
+
+# ---- reading ----
+@dataclass
+class PlanOutput:
+    """The contents of an output directory of ``rodplan plan``."""
+
+    out_dir: str
+    s: np.ndarray  # (k,)
+    waypoint: np.ndarray  # (k,) bool
+    a: np.ndarray  # (k, 6)
+    gripper: np.ndarray  # (k, 7): tx ty tz qx qy qz qw, world frame
+    positions: np.ndarray  # (k, n, 3), world frame
+    summary: dict
+    obstacles: list = field(default_factory=list)
+    base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+    radius: float = 0.0
+    bounds: tuple[float, float] | None = None
+
+
+#: largest deviation from 1 of a quaternion's norm in gripper.tum (they are written from
+#: rotation matrices, unit to rounding; 1e-6 leaves room for files written by other tools)
+QUATERNION_NORM_TOL = 1e-6
+
+
+class _Bad(Exception):
+    """One thing wrong with an output directory (becomes the InvalidInputError's message)."""
+
+
+def _table(path: str, name: str, columns: int, comments: str | None, skip: int) -> np.ndarray:
+    """A numeric table of ``columns`` finite columns, or _Bad saying where it is not."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        lines = fh.read().splitlines()
+    rows = []
+    for i, line in enumerate(lines[skip:], start=skip + 1):
+        if comments and line.lstrip().startswith(comments) or not line.strip():
+            continue
+        fields = line.split(",") if name.endswith(".csv") else line.split()
+        if len(fields) != columns:
+            raise _Bad(f"{name} line {i} has {len(fields)} columns, expected {columns}")
+        try:
+            row = [float(x) for x in fields]
+        except ValueError:
+            raise _Bad(f"{name} line {i} holds a value that is not a number") from None
+        if not all(math.isfinite(x) for x in row):
+            raise _Bad(f"{name} line {i} holds a value that is not finite (nan or inf)")
+        rows.append(row)
+    if not rows:
+        raise _Bad(f"{name} has no rows")
+    return np.array(rows)
+
+
+def _positions(path: str) -> np.ndarray:
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+        # random bytes make numpy suggest allow_pickle, which would run code from the file
+        raise _Bad("shapes.npz is not a NumPy .npz archive") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise _Bad("shapes.npz is not a NumPy .npz archive (a single array)")
+    try:
+        with z:
+            if "positions" not in z.files:
+                raise _Bad("shapes.npz has no array `positions`")
+            pos = np.asarray(z["positions"])
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+        raise _Bad("shapes.npz: its array `positions` cannot be read (damaged, or not a "
+                   "plain numeric array)") from None
+    if pos.ndim != 3 or pos.shape[2] != 3 or not np.issubdtype(pos.dtype, np.number):
+        raise _Bad(f"shapes.npz `positions` has shape {pos.shape}, expected (states, nodes, 3)")
+    if not np.all(np.isfinite(pos)):
+        raise _Bad("shapes.npz `positions` holds values that are not finite (nan or inf)")
+    return pos.astype(float)
+
+
+def read_result(out_dir) -> PlanOutput:
+    """Read and cross-check an output directory of ``rodplan plan`` (the files, headers and
+    columns the writer above writes); one-line InvalidInputError saying what is wrong."""
+    out_dir = os.fspath(out_dir)
+    if not os.path.isdir(out_dir):
+        raise InvalidInputError(f"`{out_dir}` is not a directory written by `rodplan plan`")
+    missing = [f for f in OUTPUT_FILES if not os.path.isfile(os.path.join(out_dir, f))]
+    summary = _summary(out_dir)
+    if missing and summary is not None and summary.get("states") == 0:
+        raise InvalidInputError(f"`{out_dir}`: the plan there was not solved (no path to show: "
+                                f"{summary.get('message') or 'no message'})")
+    if missing:
+        raise InvalidInputError(f"`{out_dir}` is missing {', '.join(missing)} (not a complete "
+                                "output of `rodplan plan`)")
+    try:
+        if summary is None:
+            raise _Bad("summary.json is not a JSON object")
+        with open(os.path.join(out_dir, "path.csv"), encoding="utf-8", errors="replace") as f:
+            header = f.readline().strip()
+        if header != CSV_HEADER:
+            raise _Bad(f"path.csv has header {header[:60]!r}, expected {CSV_HEADER!r}")
+        P = _table(os.path.join(out_dir, "path.csv"), "path.csv", 8, None, 1)
+        G = _table(os.path.join(out_dir, "gripper.tum"), "gripper.tum", 8, "#", 0)
+        pos = _positions(os.path.join(out_dir, "shapes.npz"))
+        k = len(P)
+        if len(G) != k or len(pos) != k:
+            raise _Bad(f"path.csv has {k} rows, gripper.tum {len(G)}, shapes.npz {len(pos)} "
+                       "shapes (not one set)")
+        norm = np.linalg.norm(G[:, 4:8], axis=1)
+        bad = np.flatnonzero(np.abs(norm - 1.0) > QUATERNION_NORM_TOL)
+        if len(bad):
+            raise _Bad(f"gripper.tum row {int(bad[0]) + 1} has a quaternion of norm "
+                       f"{norm[bad[0]]:.6g}, expected 1")
+        if not np.array_equal(P[:, 0], G[:, 0]):
+            raise _Bad("the s columns of path.csv and gripper.tum differ (not one set)")
+        if P[0, 0] != 0.0 or np.any(np.diff(P[:, 0]) < 0) or P[-1, 0] > 1.0:
+            raise _Bad("path.csv's s does not run from 0 up to at most 1")
+    except OSError as e:
+        raise InvalidInputError(f"`{out_dir}` cannot be read: {e.strerror or e}") from None
+    except _Bad as e:
+        raise InvalidInputError(f"`{out_dir}` is not a readable output of `rodplan plan`: "
+                                f"{e}") from None
+    return PlanOutput(out_dir=out_dir, s=P[:, 0], waypoint=P[:, 1] > 0.5, a=P[:, 2:8],
+                      gripper=G[:, 1:8], positions=pos, summary=summary)
+
+
+def _summary(out_dir: str) -> dict | None:
+    """summary.json as a dict, or None if it is missing or not a JSON object."""
+    try:
+        with open(os.path.join(out_dir, SUMMARY_FILE), encoding="utf-8") as fh:
+            d = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) else None

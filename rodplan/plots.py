@@ -7,70 +7,24 @@ summary.json and shapes.npz; obstacles, the base pose and the radius come from s
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from .atomic import write_file
 from .errors import InvalidInputError
-
-REQUIRED = ("path.csv", "gripper.tum", "summary.json", "shapes.npz")
-
-
-@dataclass
-class PlanOutput:
-    """The contents of an output directory of ``rodplan plan``."""
-
-    out_dir: str
-    s: np.ndarray  # (k,)
-    waypoint: np.ndarray  # (k,) bool
-    a: np.ndarray  # (k, 6)
-    gripper: np.ndarray  # (k, 7): tx ty tz qx qy qz qw, world frame
-    positions: np.ndarray  # (k, n, 3), world frame
-    summary: dict
-    obstacles: list = field(default_factory=list)
-    base_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
-    radius: float = 0.0
-    bounds: tuple[float, float] | None = None
+from .export import PlanOutput, read_result
 
 
 def load_plan_output(out_dir: str) -> PlanOutput:
-    """Read and cross-check an output directory; one-line InvalidInputError if it is not whole."""
-    if not os.path.isdir(out_dir):
-        raise InvalidInputError(f"`{out_dir}` is not a directory written by `rodplan plan`")
-    missing = [f for f in REQUIRED if not os.path.isfile(os.path.join(out_dir, f))]
-    if missing:
-        raise InvalidInputError(f"`{out_dir}` is missing {', '.join(missing)} (not a complete "
-                                "output of `rodplan plan`)")
-    try:
-        with open(os.path.join(out_dir, "summary.json")) as f:
-            summary = json.load(f)
-        with open(os.path.join(out_dir, "path.csv")) as f:
-            header = f.readline().strip()
-        if header != "s,waypoint,a1,a2,a3,a4,a5,a6":
-            raise ValueError(f"path.csv has header {header!r}")
-        P = np.loadtxt(os.path.join(out_dir, "path.csv"), delimiter=",", skiprows=1, ndmin=2)
-        G = np.loadtxt(os.path.join(out_dir, "gripper.tum"), comments="#", ndmin=2)
-        with np.load(os.path.join(out_dir, "shapes.npz")) as z:
-            pos = np.array(z["positions"])
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise InvalidInputError(
-            f"`{out_dir}` is not a readable output of `rodplan plan`: {msg}"
-        ) from None
-    k = len(P)
-    if P.shape[1] != 8 or G.shape != (k, 8) or pos.ndim != 3 or pos.shape[0] != k or k < 1:
-        raise InvalidInputError(
-            f"`{out_dir}` is inconsistent: path.csv has {k} rows, gripper.tum {len(G)}, "
-            f"shapes.npz {pos.shape[0] if pos.ndim == 3 else '?'} shapes (half-written?)"
-        )
-    out = PlanOutput(out_dir=out_dir, s=P[:, 0], waypoint=P[:, 1] > 0.5, a=P[:, 2:8],
-                     gripper=G[:, 1:8], positions=pos, summary=summary)
-    prob = summary.get("problem", {})
-    path = prob.get("file_abs") or prob.get("file") if isinstance(prob, dict) else None
-    if path and os.path.isfile(path):
+    """The plan in an output directory (:func:`rodplan.export.read_result`), with the
+    obstacles, base pose, radius and box of the problem named in its summary.json when that
+    file can still be loaded."""
+    out = read_result(out_dir)
+    prob = out.summary.get("problem")
+    path = (prob.get("file_abs") or prob.get("file")) if isinstance(prob, dict) else None
+    if isinstance(path, str) and path and os.path.isfile(path):
         _attach_problem(out, path)
     return out
 
@@ -336,25 +290,15 @@ def animation(out: PlanOutput, path: str, frames: int = 60, fps: int = 15) -> st
 
     ani = anim.FuncAnimation(fig, update, frames=len(idx), blit=False)
     writer = anim.PillowWriter(fps=fps) if ext == ".gif" else anim.FFMpegWriter(fps=fps)
-    tmp = path + ".part" + ext
     try:
-        ani.save(tmp, writer=writer)
-        os.replace(tmp, path)
+        write_file(path, lambda tmp: ani.save(tmp, writer=writer))
     finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
         plt.close(fig)
     return path
 
 
 def _save(fig, path: str) -> None:
-    tmp = path + ".part.png"
-    try:
-        fig.savefig(tmp, dpi=100)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    write_file(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
 
 
 def open_window(png: str) -> None:

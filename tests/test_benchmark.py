@@ -126,7 +126,8 @@ def test_command_writes_the_log_summary_and_plot(tmp_path):
            "--time", "1", "--seed", "3", "--out", str(out)]
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]  # and no crash at exit
-    assert sorted(os.listdir(out)) == ["benchmark.log", "benchmark.png", "summary.csv"]
+    assert sorted(os.listdir(out)) == [".rodplan.json", "benchmark.log", "benchmark.png",
+                                       "summary.csv"]
     assert (out / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with open(out / "summary.csv") as fh:
         table = list(csv.DictReader(fh))

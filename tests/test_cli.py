@@ -137,7 +137,9 @@ def test_not_solved_exit_1_writes_summary_only(tmp_path):
     assert "not solved" in res.stdout
     summary = json.load(open(out / "summary.json"))
     assert summary["solved"] is False and summary["states"] == 0
-    assert sorted(os.listdir(out)) == ["summary.json"]
+    # a path.csv rodplan did not write is kept (tests/test_outputs.py: rodplan's own goes)
+    assert sorted(os.listdir(out)) == [".rodplan.json", "path.csv", "summary.json"]
+    assert (out / "path.csv").read_text() == "stale\n"
 
 
 BASE = yaml.safe_load(open(os.path.join(CONFIGS, "figure1.yaml")))
@@ -261,6 +263,7 @@ def test_progress_on_stderr_for_long_runs(capsys, tmp_path):
 
 def test_outputs_written_whole_or_not_at_all(tmp_path, monkeypatch):
     from rodplan import export
+    from rodplan.atomic import OutputError
     from rodplan.planning import plan
 
     problem = load_problem(os.path.join(CONFIGS, "figure1.yaml"))
@@ -268,14 +271,15 @@ def test_outputs_written_whole_or_not_at_all(tmp_path, monkeypatch):
     out = tmp_path / "o"
     export.write_result(out, result, problem)
     before = {n: (out / n).read_bytes() for n in os.listdir(out)}
-    assert sorted(before) == ["gripper.tum", "path.csv", "shapes.npz", "summary.json"]
+    assert sorted(before) == [".rodplan.json", "gripper.tum", "path.csv", "shapes.npz",
+                              "summary.json"]
 
     def broken(*args, **kwargs):
         raise OSError("disk full (injected)")
 
     monkeypatch.setattr(export.np, "savez_compressed", broken)
     result2 = dataclasses.replace(result, s=0.5 * result.s, seed=2)  # other contents
-    with pytest.raises(OSError, match="injected"):
+    with pytest.raises(OutputError, match="injected"):
         export.write_result(out, result2, problem)
     after = {n: (out / n).read_bytes() for n in os.listdir(out)}
     assert after == before  # old files untouched, no temporaries left

@@ -89,7 +89,7 @@ def test_csv_and_png(cli_run):
     png = os.path.join(out, "connection.png")
     with open(png, "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
-    assert sorted(os.listdir(out)) == ["connection.csv", "connection.png"]  # no temporaries
+    assert sorted(os.listdir(out)) == [".rodplan.json", "connection.csv", "connection.png"]
 
 
 def test_samples_are_valid_and_inside_the_box(run):

@@ -68,8 +68,10 @@ def parse_runs(text: str) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from .. import benchmarks
-    from ..export import _write_text, write_atomically
+    from ..atomic import check_output_dir, write_set
+    from ..export import _write_text
     from ..planning.benchmark import benchmark
+    from ..planning.solve import check_resolution
     from ..problem import load_problem
 
     planners = parse_planners(args.planners)
@@ -80,6 +82,8 @@ def _run(args: argparse.Namespace) -> int:
                                 "are not supported")
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
+    check_output_dir(out)
+    check_resolution(problem, args.resolution, "--resolution")
     progress = _Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=args.time, seed=args.seed,
                        simplify=not args.no_simplify, resolution=args.resolution,
@@ -87,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
     rows = benchmarks.summarize(result)
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
-    written = write_atomically(out, {
+    written = write_set(out, {
         "benchmark.log": _write_text(result.log),
         "summary.csv": _write_text(benchmarks.summary_csv(rows)),
         "benchmark.png": lambda path: benchmarks.plot(result, rows, path, title),

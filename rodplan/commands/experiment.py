@@ -132,10 +132,10 @@ def summary(result, written: list[str]) -> list[str]:
 
 
 def _connection_run(args: argparse.Namespace) -> int:
+    from ..atomic import check_output_dir
     from ..experiments import run_connection, write_outputs
 
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise InvalidInputError(f"--out: {args.out!r} exists and is not a directory")
+    check_output_dir(args.out)
     pairs = _pairs(args.pairs)
     seed = _seed(args.seed)
     stiffness = _stiffness(args.stiffness)
@@ -143,10 +143,7 @@ def _connection_run(args: argparse.Namespace) -> int:
     processes = None if args.processes is None else _processes(args.processes)
     result = run_connection(pairs, seed, stiffness=stiffness, radius=radius,
                             processes=processes, progress=not args.quiet)
-    try:
-        written = write_outputs(args.out, result)
-    except OSError as e:
-        raise InvalidInputError(f"--out: cannot write to {args.out!r} ({e.strerror})") from None
+    written = write_outputs(args.out, result)
     print("\n".join(summary(result, written)))
     return EXIT_OK
 

@@ -25,15 +25,18 @@ def _args(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from .. import plots
+    from ..atomic import check_output_file
     from ..errors import InvalidInputError
 
     if args.frames < 2:
         raise InvalidInputError(f"--frames: must be >= 2, got {args.frames}")
     out = plots.load_plan_output(args.out_dir)
-    written = [
-        plots.storyboard(out, args.png or os.path.join(args.out_dir, "storyboard.png")),
-        plots.chart_plot(out, args.chart or os.path.join(args.out_dir, "chart.png")),
-    ]
+    png = args.png or os.path.join(args.out_dir, "storyboard.png")
+    chart = args.chart or os.path.join(args.out_dir, "chart.png")
+    for option, path in (("--png", png), ("--chart", chart), ("--gif", args.gif)):
+        if path:
+            check_output_file(path, option)
+    written = [plots.storyboard(out, png), plots.chart_plot(out, chart)]
     if args.gif:
         written.append(plots.animation(out, args.gif, frames=args.frames))
     print(f"wrote {', '.join(written)}")

@@ -42,9 +42,8 @@ from ..problem import Problem
 from ._ompl import og, ot
 from .bconnection import densify_b
 from .registry import VALID_MILESTONES, make_planner, planner_class
-from .solve import _Run, seed_rngs
+from .solve import _Run, check_resolution, check_time_limit, ompl_seconds, seed_rngs
 from .space import make_state, path_to_array
-from .validity import default_resolution
 
 #: rodplan's properties of every run (name and OMPL type -> meaning)
 RUN_PROPERTIES = {
@@ -198,17 +197,13 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
     planners = check_planners(list(planners))
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise InvalidInputError(f"`runs` must be an integer >= 1, got {runs!r}")
-    limit = problem.time_limit if time_limit is None else float(time_limit)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`time_limit` must be a finite number > 0, got {time_limit!r}")
+    limit = check_time_limit(problem.time_limit if time_limit is None else time_limit)
     if len(problem.via):
         raise InvalidInputError("benchmarks of problems with via points are not supported "
                                 f"({len(problem.via)} via points given)")
     if seed is None:
         seed = problem.seed if problem.seed is not None else 0
-    res = default_resolution(problem.rod) if resolution is None else float(resolution)
-    if not (res > 0 and math.isfinite(res)):
-        raise InvalidInputError(f"`resolution` must be a finite number > 0, got {resolution!r}")
+    res = check_resolution(problem, resolution)
     b_connection = problem.local_connection == "B"
     simplify = bool(simplify) and not b_connection
     out = BenchmarkResult(log="", planners=planners, runs_per_planner=int(runs),
@@ -292,7 +287,7 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
     bench.setPreRunEvent(run.events[0])
     bench.setPostRunEvent(run.events[1])
     req = ot.Benchmark.Request()
-    req.maxTime = float(limit)
+    req.maxTime = ompl_seconds(limit)
     req.maxMem = MAX_MEMORY_MB
     req.runCount = int(runs)
     req.displayProgress = False  # OMPL's progress bar goes to stdout

@@ -53,6 +53,57 @@ from .validity import (
 
 #: nodes of the centre lines written out (at least; more if FREECONF used more)
 SHAPE_NODES = 51
+#: the longest time handed to an OMPL termination condition [s] (about 31.7 years): OMPL
+#: adds the limit to std::chrono's clock in int64 nanoseconds, which overflows from about
+#: 9.2e9 s, and an overflowed deadline lies in the past (the planner stops at once). A longer
+#: time_limit is the same as this one.
+OMPL_MAX_SECONDS = 1e9
+#: the most points a motion check may test on one straight line across the sampling box:
+#: the finest resolution is the box's diagonal over this (a segment's points are checked as
+#: one array, 100,000 of them already take about 2 s and 50 MB for their centre lines)
+MAX_SEGMENT_POINTS = 100_000
+
+
+def check_time_limit(value, key: str = "time_limit") -> float:
+    """A time limit in seconds: a finite number > 0 (InvalidInputError naming ``key``)."""
+    try:
+        limit = float(value)
+    except (TypeError, ValueError, OverflowError):
+        limit = math.nan
+    if isinstance(value, bool) or not (limit > 0 and math.isfinite(limit)):
+        raise InvalidInputError(f"`{key}` must be a finite number > 0, got {value!r}")
+    return limit
+
+
+def ompl_seconds(seconds: float) -> float:
+    """A duration as OMPL's termination conditions can hold it (``OMPL_MAX_SECONDS``)."""
+    return min(float(seconds), OMPL_MAX_SECONDS)
+
+
+def check_resolution(problem: Problem, value, key: str = "resolution") -> float:
+    """The motion-check resolution for ``problem``: ``default_resolution(rod)`` if value is
+    None, else a number in [diagonal / MAX_SEGMENT_POINTS, default_resolution(rod)].
+
+    The upper bound is the coarsest resolution whose checks scripts/bench_resolution.py found
+    to miss no invalid stretch of a straight line (validity module docstring: 0 misses at
+    0.5 for the paper's rod, 1 % at 1.0, 13 % at 4.0); a coarser check passes lines that are
+    not valid, and a plan along them would be marked solved. The lower bound keeps a
+    segment's points in memory (``MAX_SEGMENT_POINTS``).
+    """
+    trusted = default_resolution(problem.rod)
+    if value is None:
+        return trusted
+    try:
+        res = float(value)
+    except (TypeError, ValueError, OverflowError):
+        res = math.nan
+    finest = float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
+    if isinstance(value, bool) or not (finest <= res <= trusted):
+        raise InvalidInputError(
+            f"`{key}` must be a number in [{finest:.3g}, {trusted:.3g}] (coarser checks miss "
+            f"invalid stretches of straight lines; finer ones test more than "
+            f"{MAX_SEGMENT_POINTS} points per segment), got {value!r}")
+    return res
 
 
 @dataclass
@@ -150,8 +201,10 @@ class _Run:
         self.si.setStateValidityChecker(self.validity)
         self.si.setMotionValidator(self.motion)
         self.si.setValidStateSamplerAllocator(self._alloc)
+        # OMPL's own subdivision (our motion validators do not use it); it wants a fraction
+        # of the extent in (0, 1)
         self.si.setStateValidityCheckingResolution(
-            min(1.0, resolution / self.space.getMaximumExtent())
+            min(0.5, resolution / self.space.getMaximumExtent())
         )
         self.si.setup()
         if planner_name in VALID_MILESTONES:  # after setup: its sanity checks sample 100 states
@@ -185,7 +238,7 @@ class _Run:
         threads too (PRM's solution checker, periodic conditions), and a thread waiting for
         the GIL while the main thread joins it would deadlock.
         """
-        ptc = ob.timedPlannerTerminationCondition(float(seconds))
+        ptc = ob.timedPlannerTerminationCondition(ompl_seconds(seconds))
         self.checker.on_error = ptc.terminate
         if self.checker.error is not None:
             ptc.terminate()
@@ -285,9 +338,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     """
     name = problem.planner if planner is None else planner
     params = problem.planner_params if name == problem.planner else {}
-    limit = problem.time_limit if time_limit is None else float(time_limit)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`time_limit` must be a finite number > 0, got {time_limit!r}")
+    limit = check_time_limit(problem.time_limit if time_limit is None else time_limit)
     if seed is None:
         seed = problem.seed
     if seed is None:
@@ -295,7 +346,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     seed = int(seed)
     if not 0 <= seed <= SEED_MAX:
         raise InvalidInputError(f"`seed` must be an integer in [0, {SEED_MAX}], got {seed}")
-    res = default_resolution(problem.rod) if resolution is None else float(resolution)
+    res = check_resolution(problem, resolution)
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name)
