@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -56,6 +57,11 @@ U_RTOL = 1e-8
 B_OPTIONS = {"tol": 1e-6, "rtol": 1e-7, "verdict_rtol": VERDICT_RTOL}
 #: box draws per rejection-sampling batch (about 2 % of the paper's box is stable)
 SAMPLE_BATCH = 1024
+#: sample_valid gives up after this many batches in a row without a valid sample: in the
+#: paper's box a batch holds about 20 valid samples, so 100 empty batches in a row (102,400
+#: draws) mean the settings leave (almost) nothing valid (a radius as long as the rod, a
+#: stiffness so low that every shape winds up) rather than bad luck
+SAMPLE_MAX_EMPTY = 100
 
 
 @dataclass(frozen=True)
@@ -118,13 +124,21 @@ def sample_valid(fc: FreeConf, box: Box, n: int, rng: np.random.Generator,
     FREECONF's faster verdict misses a close pair of conjugate points in about 1 of 500
     stable samples)."""
     out = []
-    have = 0
+    have = empty = 0
     while have < n:
         A = box.sample(rng, batch)
         ok, _ = fc.check_batch(A)
         A = A[ok]
         if len(A):
             A = A[fc.rod.tip_and_jacobian(A)[0]]
+        empty = 0 if len(A) else empty + 1
+        if empty >= SAMPLE_MAX_EMPTY:
+            r = fc.rod
+            raise InvalidInputError(
+                f"no valid sample in {SAMPLE_MAX_EMPTY * batch} draws from the box in a row "
+                f"(stiffness {','.join(f'{c:g}' for c in r.stiffness)}, radius {r.radius:g}, "
+                f"length {r.length:g}): with these settings valid configurations are absent "
+                "or too rare to sample")
         out.append(A)
         have += len(A)
     return np.concatenate(out)[:n]
@@ -218,6 +232,10 @@ _W: dict = {}
 
 
 def _init_worker(stiffness, radius, length, resolution, box):
+    if mp.parent_process() is not None:
+        # Ctrl-C reaches every process of the terminal's group: the parent alone handles it
+        # (and terminates the pool), instead of each worker printing a traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     rod = Rod(stiffness, radius, length)
     _W.update(rod=rod, fc=make_freeconf(rod), res=resolution, box=box)
 
@@ -399,18 +417,12 @@ def claim_check(rows: np.ndarray, nbins: int = 12, min_count: int = 20) -> list[
 
 
 def write_csv(path: str, rows: np.ndarray) -> None:
-    """connection.csv (CONTRACT section 6), written to a temporary file and renamed."""
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(CSV_HEADER)
-            for r in rows:
-                w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])])
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    """connection.csv (CONTRACT section 6) at ``path``."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_HEADER)
+        for r in rows:
+            w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])])
 
 
 def read_csv(path: str) -> np.ndarray:
@@ -485,30 +497,17 @@ def plot_connection(path: str, rows: np.ndarray, nbins: int = 15) -> None:
     fig.suptitle(f"Local connection between random valid pairs: {len(rows)} pairs, "
                  f"A-connected {100 * a_rate:.1f} %, B-connected {100 * b_rate:.1f} % "
                  "(bars: 95 % intervals)")
-    tmp = path + ".tmp.png"
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        fig.savefig(path, dpi=110, format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def write_outputs(out_dir: str, result: ConnectionResult) -> list[str]:
-    """DIR/connection.csv and DIR/connection.png, whole or not at all: both are written to
-    temporary files first and renamed only when both are complete."""
-    os.makedirs(out_dir, exist_ok=True)
-    csv_path = os.path.join(out_dir, "connection.csv")
-    png_path = os.path.join(out_dir, "connection.png")
-    tmp_csv, tmp_png = csv_path + ".part", png_path + ".part.png"
-    try:
-        write_csv(tmp_csv, result.rows)
-        plot_connection(tmp_png, result.rows)
-        os.replace(tmp_csv, csv_path)
-        os.replace(tmp_png, png_path)
-    finally:
-        for p in (tmp_csv, tmp_png):
-            if os.path.exists(p):
-                os.remove(p)
-    return [csv_path, png_path]
+    """DIR/connection.csv and DIR/connection.png, one set (:func:`rodplan.atomic.write_set`)."""
+    from .atomic import write_set
+
+    return write_set(out_dir, {
+        "connection.csv": lambda p: write_csv(p, result.rows),
+        "connection.png": lambda p: plot_connection(p, result.rows),
+    })

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import functools
 import inspect
+import re
 
 from ..errors import InvalidInputError
+from ..problem_file import short_repr
 from ._ompl import ob, og, ou
 
 #: planners of ompl.geometric that cannot run here, and why
@@ -73,6 +75,35 @@ def _as_param_string(value) -> str:
     raise InvalidInputError(f"must be a number, a bool or a string, got {value!r}")
 
 
+#: an OMPL range suggestion of an integer parameter: "low:high" or "low:step:high"
+_INT_RANGE = re.compile(r"^(\d+):(?:\d+:)?(\d+)$")
+
+
+def _check_integer(planner, name: str, key: str, value) -> None:
+    """Integer parameters (counts, sizes, choices: OMPL gives them an integer range
+    suggestion) must be integers in [0, the suggestion's upper end]. OMPL parses them with
+    std::stoul into unsigned ints, so -5 wraps to 4294967291 and 400 digits raise
+    out_of_range; and several size memory up front (PRM's and LazyPRM's
+    max_nearest_neighbors reserves that many neighbours, AITstar's samples_per_batch a batch):
+    1e9 is a MemoryError."""
+    m = _INT_RANGE.match(planner.params()[key].getRangeSuggestion().strip())
+    if m is None:
+        return
+    high = int(m.group(2))
+    n = value
+    if isinstance(value, str):
+        try:
+            n = int(value.strip())
+        except ValueError:
+            n = None
+    elif isinstance(value, float) and value.is_integer():
+        n = int(value)
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= high:
+        raise InvalidInputError(
+            f"parameter {key!r} of planner {name}: must be an integer in [0, {high}] (OMPL's "
+            f"range for it), got {short_repr(value)}")
+
+
 def set_params(planner, name: str, params: dict) -> None:
     """Set each (key, value) of ``params`` on ``planner`` (called ``name``) via ``params()``."""
     valid = param_names(planner)
@@ -82,6 +113,7 @@ def set_params(planner, name: str, params: dict) -> None:
                 f"unknown parameter {key!r} for planner {name}; valid parameters: "
                 f"{', '.join(valid) if valid else '(none)'}"
             )
+        _check_integer(planner, name, key, value)
         try:
             text = _as_param_string(value)
         except InvalidInputError as e:
