@@ -172,7 +172,10 @@ def _written_by_rodplan(path: str, manifest: dict[str, str]) -> bool:
             and _sha256(path) == manifest[name])
 
 
-_libc = ctypes.CDLL(None, use_errno=True)
+try:
+    _libc = ctypes.CDLL(None, use_errno=True)
+except OSError:  # no C library to open by that name (not Linux): the two renames
+    _libc = None
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 

@@ -311,6 +311,34 @@ def test_show_refuses_damaged_outputs(tmp_path, old_set, name, change, words, ca
     assert not (tmp_path / "s.png").exists()
 
 
+SHOW_CAPPED = textwrap.dedent("""
+    import resource, sys
+    resource.setrlimit(resource.RLIMIT_AS, (1500 * 2**20, 1500 * 2**20))
+    from rodplan.plots import load_plan_output
+    out = load_plan_output(sys.argv[1])
+    print("states", len(out.s), "obstacles", len(out.obstacles))
+""")
+
+
+def test_show_does_not_expand_a_bomb_in_the_problem_it_names(tmp_path, old_set):
+    """`show` reloads the problem file named in summary.json: an alias bomb there is refused
+    by the loader's bounds (the plot does without the obstacles), in a process capped at
+    1.5 GB (before the fix: MemoryError)."""
+    out = tmp_path / "d"
+    _copy_set(old_set, out)
+    base = open(FIGURE1, encoding="utf-8").read()
+    bomb = ["b0: &a0 [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]"]
+    bomb += [f"b{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    (tmp_path / "bomb.yaml").write_text("\n".join(bomb) + "\n" + base + "obstacles: *a9\n")
+    summary = json.load(open(out / "summary.json"))
+    summary["problem"]["file_abs"] = str(tmp_path / "bomb.yaml")
+    (out / "summary.json").write_text(json.dumps(summary))
+    res = subprocess.run([sys.executable, "-c", SHOW_CAPPED, str(out)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["states", str(summary["states"]), "obstacles", "0"]
+
+
 def test_show_reads_the_writers_own_output(old_set):
     out = export.read_result(old_set)
     assert out.a.shape == (out.summary["states"], 6) and out.waypoint[0] and out.waypoint[-1]
