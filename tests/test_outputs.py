@@ -378,3 +378,4 @@ def test_signals_at_many_moments_of_a_plan(tmp_path, old_set, sig):
             outcomes["new"] += 1
         assert _leftovers(tmp_path) == [], (delay, err)
     assert sum(outcomes.values()) == 16
+    assert outcomes["old"] > 0 and outcomes["new"] > 0, outcomes  # both sides were hit
