@@ -237,6 +237,6 @@ def test_equilibrium_rtol_is_checked(rtol, shown):
                  lambda: rod.shapes(np.array([a]), 5, rtol=rtol),
                  lambda: rod.stability(np.array([a]), rtol=rtol),
                  lambda: rod.tip_and_jacobian(np.array([a]), rtol=rtol)):
-        with pytest.raises(InvalidInputError, match=rf"`rtol` must be .*got {shown}"):
+        with pytest.raises(InvalidInputError, match=rf"`rtol`: must be .*got {shown}"):
             call()
     assert rod.equilibrium(a, rtol=1e-14).stable

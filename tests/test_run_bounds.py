@@ -53,7 +53,7 @@ def test_coarse_checks_pass_far_yaml_s_invalid_line(far):
 def test_resolution_outside_what_the_check_can_trust_is_bad_input(far, res):
     """Before the fix 30 and 100 gave far.yaml "solved exactly" along an invalid line, 1e-9 tried
     to allocate 157 GiB, and values at or above the box's extent an OMPL RuntimeError."""
-    with pytest.raises(InvalidInputError, match=r"`resolution` must be a number in \["):
+    with pytest.raises(InvalidInputError, match=r"`resolution`: must be a number in \["):
         plan(far, resolution=res, time_limit=1.0, seed=1)
 
 
@@ -74,7 +74,7 @@ def test_cli_resolution_is_checked_before_planning(tmp_path, capsys):
     assert main(["plan", os.path.join(CONFIGS, "far.yaml"), "--resolution", "30", "--out",
                  str(tmp_path / "o"), "--time", "60"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("rodplan: `--resolution` must be")
+    assert len(err) == 1 and err[0].startswith("rodplan: --resolution: must be")
     assert time.perf_counter() - t0 < 30 and not (tmp_path / "o").exists()
 
 

@@ -24,11 +24,11 @@ from 1e-1 to that tolerance.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
+from .. import checks
 from ..errors import IntegrationError, InvalidInputError
 from . import kernel as _k
 from .equilibrium import Equilibrium
@@ -45,45 +45,6 @@ VERDICT_ATOL = 1e-7
 #: Tolerances of tip poses and equilibria (tip error < 1e-6 against the same reference).
 ACCURATE_RTOL = 1e-10
 ACCURATE_ATOL = 1e-12
-
-
-def _check_positive_triple(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be three numbers, got {value!r}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        raise InvalidInputError(f"`{name}` must be three finite numbers > 0, got {value!r}")
-    return arr
-
-
-def _check_scalar(name: str, value, *, positive: bool) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be a number, got {value!r}") from None
-    if not np.isfinite(x) or (x <= 0.0 if positive else x < 0.0):
-        bound = "> 0" if positive else ">= 0"
-        raise InvalidInputError(f"`{name}` must be a finite number {bound}, got {value!r}")
-    return x
-
-
-#: the relative integration tolerances accepted: below 1e-14 the step controller works against
-#: rounding (1e-16 takes 300 times as long as 1e-15, 0 divides by zero); above 0.1 its error
-#: estimates no longer bound the error (at 0.1 the tip is off by 1e-2)
-RTOL_RANGE = (1e-14, 0.1)
-
-
-def check_rtol(rtol) -> float:
-    """A relative tolerance in ``RTOL_RANGE`` (InvalidInputError naming `rtol` otherwise)."""
-    lo, hi = RTOL_RANGE
-    try:
-        x = float(rtol)
-    except (TypeError, ValueError, OverflowError):
-        x = math.nan
-    if isinstance(rtol, bool) or not lo <= x <= hi:
-        raise InvalidInputError(f"`rtol` must be a number in [{lo:g}, {hi:g}], got {rtol!r}")
-    return x
 
 
 def as_chart_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
@@ -133,9 +94,9 @@ class Rod:
 
     def __init__(self, stiffness: Sequence[float] = (1.0, 1.0, 1.0), radius: float = 0.0,
                  length: float = 1.0):
-        self.stiffness = _check_positive_triple("stiffness", stiffness)
-        self.radius = _check_scalar("radius", radius, positive=False)
-        self.length = _check_scalar("length", length, positive=True)
+        self.stiffness = checks.stiffness(stiffness, "`stiffness`")
+        self.radius = checks.number(radius, "`radius`", strict=False)
+        self.length = checks.number(length, "`length`")
         self._ci = 1.0 / self.stiffness
         L = self.length
         self._to_unit = np.array([L, L, L, L * L, L * L, L * L])
@@ -176,7 +137,7 @@ class Rod:
         about 0.02 of the length).
         """
         A = points_fast(A)
-        rtol = check_rtol(rtol)
+        rtol = checks.rtol(rtol, "`rtol`")
         k = len(A)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
@@ -233,7 +194,7 @@ class Rod:
     # ---- the whole equilibrium ----
     def equilibrium(self, a, n: int = 101, rtol: float = ACCURATE_RTOL) -> Equilibrium:
         """The equilibrium for chart point a, with ``n`` nodes evenly spaced in s."""
-        rtol = check_rtol(rtol)
+        rtol = checks.rtol(rtol, "`rtol`")
         A, single = as_chart_points(a)
         if not single:
             raise InvalidInputError(f"`a` must have shape (6,), got shape {np.shape(a)}")
@@ -286,7 +247,7 @@ class Rod:
         For Newton's method on tip(a) = b and the B-connection of paper section 5.5.
         """
         A, _ = as_chart_points(A)
-        rtol = check_rtol(rtol)
+        rtol = checks.rtol(rtol, "`rtol`")
         U = self.to_unit(A)
         k = len(A)
         R = np.full((k, 3, 3), np.nan)
@@ -330,7 +291,7 @@ class Rod:
         0 outside the chart.
         """
         A = points_fast(A)
-        rtol = check_rtol(rtol)
+        rtol = checks.rtol(rtol, "`rtol`")
         n = int(n)
         t_nodes = self._nodes.get(n)
         if t_nodes is None:

@@ -36,8 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from ..problem import RECHECK_RTOL, SEED_MAX, Problem
+from .. import checks
+from ..checks import SEED_MAX
+from ..errors import InvalidInputError, PlanningError, RodplanError
+from ..problem import RECHECK_RTOL, Problem
 from ._ompl import ob, og, ou
 from .bconnection import BConnectionMotion, densify_b
 from .registry import VALID_MILESTONES, make_planner
@@ -64,23 +66,12 @@ OMPL_MAX_SECONDS = 1e9
 MAX_SEGMENT_POINTS = 100_000
 
 
-def check_time_limit(value, key: str = "time_limit") -> float:
-    """A time limit in seconds: a finite number > 0 (InvalidInputError naming ``key``)."""
-    try:
-        limit = float(value)
-    except (TypeError, ValueError, OverflowError):
-        limit = math.nan
-    if isinstance(value, bool) or not (limit > 0 and math.isfinite(limit)):
-        raise InvalidInputError(f"`{key}` must be a finite number > 0, got {value!r}")
-    return limit
-
-
 def ompl_seconds(seconds: float) -> float:
     """A duration as OMPL's termination conditions can hold it (``OMPL_MAX_SECONDS``)."""
     return min(float(seconds), OMPL_MAX_SECONDS)
 
 
-def check_resolution(problem: Problem, value, key: str = "resolution") -> float:
+def check_resolution(problem: Problem, value, key: str = "`resolution`") -> float:
     """The motion-check resolution for ``problem``: ``default_resolution(rod)`` if value is
     None, else a number in [diagonal / MAX_SEGMENT_POINTS, default_resolution(rod)].
 
@@ -100,7 +91,7 @@ def check_resolution(problem: Problem, value, key: str = "resolution") -> float:
     finest = float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
     if isinstance(value, bool) or not (finest <= res <= trusted):
         raise InvalidInputError(
-            f"`{key}` must be a number in [{finest:.3g}, {trusted:.3g}] (coarser checks miss "
+            f"{key}: must be a number in [{finest:.3g}, {trusted:.3g}] (coarser checks miss "
             f"invalid stretches of straight lines; finer ones test more than "
             f"{MAX_SEGMENT_POINTS} points per segment), got {value!r}")
     return res
@@ -259,9 +250,14 @@ class _Run:
             pdef.setOptimizationObjective(objective)
         planner = make_planner(planner_name, self.si, params)
         planner.setProblemDefinition(pdef)
-        planner.setup()
         ptc = self.ptc(seconds)
-        status = planner.solve(ptc)
+        try:
+            planner.setup()
+            status = planner.solve(ptc)
+        except RodplanError:
+            raise
+        except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
+            raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         self.checker.on_error = None
         self.reraise()
         text = status.asString() if hasattr(status, "asString") else str(status)
@@ -333,19 +329,19 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             first exact solution instead of using the whole time limit to improve it.
 
     Returns:
-        PlanResult. Raises InvalidInputError for bad arguments, and re-raises any exception
-        raised inside an OMPL callback.
+        PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
+        code fails (an ``ompl::Exception`` in the planner's setup or solve), and re-raises any
+        exception raised inside an OMPL callback.
     """
     name = problem.planner if planner is None else planner
     params = problem.planner_params if name == problem.planner else {}
-    limit = check_time_limit(problem.time_limit if time_limit is None else time_limit)
+    limit = (problem.time_limit if time_limit is None
+             else checks.time_limit(time_limit, "`time_limit`"))
     if seed is None:
         seed = problem.seed
     if seed is None:
         seed = int(np.random.default_rng().integers(0, SEED_MAX + 1))
-    seed = int(seed)
-    if not 0 <= seed <= SEED_MAX:
-        raise InvalidInputError(f"`seed` must be an integer in [0, {SEED_MAX}], got {seed}")
+    seed = checks.seed(seed, "`seed`")
     res = check_resolution(problem, resolution)
 
     rng = seed_rngs(seed)  # before any OMPL object of this run

@@ -37,12 +37,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import checks
 from ..errors import InvalidInputError
 from ..problem import Problem
 from ._ompl import og, ot
 from .bconnection import densify_b
 from .registry import VALID_MILESTONES, make_planner, planner_class
-from .solve import _Run, check_resolution, check_time_limit, ompl_seconds, seed_rngs
+from .solve import _Run, check_resolution, ompl_seconds, seed_rngs
 from .space import make_state, path_to_array
 
 #: rodplan's properties of every run (name and OMPL type -> meaning)
@@ -195,14 +196,13 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
         raised inside an OMPL callback.
     """
     planners = check_planners(list(planners))
-    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
-        raise InvalidInputError(f"`runs` must be an integer >= 1, got {runs!r}")
-    limit = check_time_limit(problem.time_limit if time_limit is None else time_limit)
-    if len(problem.via):
-        raise InvalidInputError("benchmarks of problems with via points are not supported "
-                                f"({len(problem.via)} via points given)")
+    runs = checks.integer(runs, "`runs`", low=1)
+    limit = (problem.time_limit if time_limit is None
+             else checks.time_limit(time_limit, "`time_limit`"))
+    checks.no_via(problem, "benchmarks")
     if seed is None:
         seed = problem.seed if problem.seed is not None else 0
+    seed = checks.seed(seed, "`seed`")
     res = check_resolution(problem, resolution)
     b_connection = problem.local_connection == "B"
     simplify = bool(simplify) and not b_connection
