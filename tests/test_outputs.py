@@ -66,6 +66,12 @@ def _is_whole_plan(folder) -> bool:
             and all(d[n] == manifest[n] for n in export.OUTPUT_FILES))
 
 
+def _sigint_default() -> None:
+    """In the child: SIGINT as a terminal gives it (a runner started in the background
+    ignores SIGINT, and the child would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _leftovers(parent) -> list[str]:
     found = []
     for dirpath, dirnames, filenames in os.walk(parent):
@@ -128,7 +134,8 @@ def test_signal_while_writing_leaves_one_whole_set(tmp_path, old_set, sig, momen
     before = _digest(out)
     res = subprocess.run([sys.executable, "-c", SIGNAL_AT, moment, sig, "plan", FIGURE1,
                           "--seed", "2", "--time", "5", "--out", str(out), "--quiet"],
-                         capture_output=True, text=True, timeout=600)
+                         capture_output=True, text=True, timeout=600,
+                         preexec_fn=_sigint_default)
     code = {"SIGTERM": 128 + signal.SIGTERM, "SIGINT": 130}[sig]
     assert res.returncode == code, res.stderr
     assert res.stderr.strip().splitlines()[-1] in ("rodplan: terminated",
@@ -365,7 +372,7 @@ def test_signals_at_many_moments_of_a_plan(tmp_path, old_set, sig):
         _copy_set(old_set, out)
         p = subprocess.Popen([*RODPLAN, "plan", FIGURE1, "--seed", "2", "--time", "5",
                               "--out", str(out), "--quiet"], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
         time.sleep(delay)
         p.send_signal(sig)
         _, err = p.communicate(timeout=600)
