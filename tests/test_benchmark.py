@@ -200,7 +200,9 @@ def test_exception_in_callback_is_raised(figure1, monkeypatch):
     ({"seed": -1}, "`seed`: must be an integer in [0, 4294967294], got -1"),
     ({"runs": 0}, "`runs`: must be an integer >= 1, got 0"),
     ({"time_limit": 0.0}, "`time_limit`: must be a finite number > 0, got 0.0"),
-    ({"resolution": float("nan")}, "`resolution`: must be a finite number > 0, got nan"),
+    ({"resolution": float("nan")}, "`resolution`: must be a number in [0.00347, 0.5] (coarser "
+     "checks miss invalid stretches of straight lines; finer ones test more than 100000 points "
+     "per segment), got nan"),
 ])
 def test_benchmark_checks_its_arguments_before_running(figure1, kw, message):
     from rodplan.errors import InvalidInputError
