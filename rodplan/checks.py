@@ -14,12 +14,12 @@ same check, so a file key and its option are refused alike.
 
 from __future__ import annotations
 
-import math
 import numbers
 
 import numpy as np
 
 from .errors import InvalidInputError
+from .problem_file import finite_float, number_hint, short_repr
 
 #: The largest seed. OMPL's seed type is std::uint_fast32_t (64 bits on Linux x86-64, 32 bits
 #: on other platforms) and rodplan gives OMPL seed + 1, as OMPL refuses 0; so seed + 1 must fit
@@ -30,14 +30,15 @@ _NOT_GIVEN = object()
 
 
 def show(value, limit: int = 80) -> str:
-    """A value as a message shows it: its repr (an array as a list), cut at ``limit`` chars."""
-    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    """A value as a message shows it: its repr (an array as a list), a few elements of each
+    list at most (an alias bomb is not expanded), cut at ``limit`` chars."""
+    return short_repr(value, limit)
 
 
 def fail(key: str, what: str, value, error: type[Exception] = InvalidInputError) -> Exception:
-    """The error ``KEY: WHAT, got VALUE`` (to raise)."""
-    return error(f"{key}: {what}, got {show(value)}")
+    """The error ``KEY: WHAT, got VALUE`` (to raise), with a note when VALUE holds a string
+    YAML did not read as a number (``1e-12``)."""
+    return error(f"{key}: {what}, got {show(value)}{number_hint(value)}")
 
 
 def is_real(x) -> bool:
@@ -55,9 +56,8 @@ def number(value, key: str, *, low: float = 0.0, strict: bool = True,
     """A finite real number > low (``strict``) or >= low, as a float."""
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
-    if not is_real(value) or not math.isfinite(value) or (
-        value <= low if strict else value < low
-    ):
+    x = finite_float(value)  # also None for integers too large for a float
+    if x is None or (x <= low if strict else x < low):
         bound = f"> {low:g}" if strict else f">= {low:g}"
         raise fail(key, f"must be a finite number {bound}", _shown(value, got), error)
     return float(value)
@@ -102,10 +102,26 @@ def stiffness(value, key: str, *, error: type[Exception] = InvalidInputError,
     except TypeError:
         items = None
     if items is None or len(items) != 3 or not all(
-        is_real(x) and math.isfinite(x) and x > 0 for x in items
+        finite_float(x) is not None and x > 0 for x in items
     ):
         raise fail(key, "must be three finite numbers > 0", _shown(value, got), error)
     return np.array(items, dtype=float)
+
+
+#: the relative integration tolerances accepted: below 1e-14 the step controller works against
+#: rounding (1e-16 takes 300 times as long as 1e-15, 0 divides by zero); above 0.1 its error
+#: estimates no longer bound the error (at 0.1 a tip is off by 1e-2)
+RTOL_RANGE = (1e-14, 0.1)
+
+
+def rtol(value, key: str, *, error: type[Exception] = InvalidInputError) -> float:
+    """A relative integration tolerance in ``RTOL_RANGE``."""
+    lo, hi = RTOL_RANGE
+    x = finite_float(value.item() if isinstance(value, np.ndarray) and value.ndim == 0
+                     else value)
+    if x is None or not lo <= x <= hi:
+        raise fail(key, f"must be a number in [{lo:g}, {hi:g}]", value, error)
+    return x
 
 
 def no_via(problem, what: str, key: str = "via",

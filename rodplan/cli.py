@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
 from . import commands
 from .commands.common import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, say
-from .errors import InvalidInputError, RodplanError
+from .errors import InvalidInputError, RodplanError, Terminated
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,9 +36,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame) -> None:
+    """SIGTERM -> Terminated, so that outputs being written are cleaned up on the way out."""
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rodplan`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.run(args)
     except InvalidInputError as e:
@@ -48,7 +56,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_NOT_SOLVED
     except KeyboardInterrupt as e:  # SIGINT; rodplan.jobs.Interrupted: also SIGTERM, and why
         say(f"interrupted: {e}" if str(e) else "interrupted")
-        return 128 + getattr(e, "signum", 2)
+        return 128 + getattr(e, "signum", signal.SIGINT)
+    except Terminated:
+        say("terminated")
+        return 128 + signal.SIGTERM
     except BrokenPipeError:  # stdout closed early (`rodplan planners | head`)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_NOT_SOLVED

@@ -29,7 +29,6 @@ each rod's rows are those of a run of that rod alone; the rows gain the columns 
 from __future__ import annotations
 
 import csv
-import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -70,6 +69,11 @@ U_RTOL = STRAIN_RTOL
 B_OPTIONS = {"tol": 1e-6, "rtol": 1e-7, "verdict_rtol": VERDICT_RTOL}
 #: box draws per rejection-sampling batch (about 2 % of the paper's box is stable)
 SAMPLE_BATCH = 1024
+#: sample_valid gives up after this many batches in a row without a valid sample: in the
+#: paper's box a batch holds about 20 valid samples, so 100 empty batches in a row (102,400
+#: draws) mean the settings leave (almost) nothing valid (a radius as long as the rod, a
+#: stiffness so low that every shape winds up) rather than bad luck
+SAMPLE_MAX_EMPTY = 100
 
 
 @dataclass(frozen=True)
@@ -135,13 +139,21 @@ def sample_valid(fc: FreeConf, box: Box, n: int, rng: np.random.Generator,
     FREECONF's faster verdict misses a close pair of conjugate points in about 1 of 500
     stable samples)."""
     out = []
-    have = 0
+    have = empty = 0
     while have < n:
         A = box.sample(rng, batch)
         ok, _ = fc.check_batch(A)
         A = A[ok]
         if len(A):
             A = A[fc.rod.tip_and_jacobian(A)[0]]
+        empty = 0 if len(A) else empty + 1
+        if empty >= SAMPLE_MAX_EMPTY:
+            r = fc.rod
+            raise InvalidInputError(
+                f"no valid sample in {SAMPLE_MAX_EMPTY * batch} draws from the box in a row "
+                f"(stiffness {','.join(f'{c:g}' for c in r.stiffness)}, radius {r.radius:g}, "
+                f"length {r.length:g}): with these settings valid configurations are absent "
+                "or too rare to sample")
         out.append(A)
         have += len(A)
     return np.concatenate(out)[:n]
@@ -370,21 +382,15 @@ def claim_check(rows: np.ndarray, nbins: int = 12, min_count: int = 20) -> list[
 
 
 def write_csv(path: str, rows: np.ndarray) -> None:
-    """connection.csv (header ``CSV_HEADER``), written to a temporary file and renamed; rows
-    of a sweep (20 columns) add the columns of SWEEP_COLUMNS."""
+    """connection.csv (header ``CSV_HEADER``) at ``path``; rows of a sweep (20 columns) add
+    the columns of SWEEP_COLUMNS (written into write_outputs' fresh directory)."""
     header = CSV_HEADER + (SWEEP_COLUMNS if rows.shape[1] == 20 else [])
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            for r in rows:
-                w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])]
-                           + [repr(float(x)) for x in r[17:]])
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([repr(float(x)) for x in r[:15]] + [int(r[15]), int(r[16])]
+                       + [repr(float(x)) for x in r[17:]])
 
 
 def read_csv(path: str) -> np.ndarray:
@@ -534,19 +540,10 @@ def plot_sweep(path: str, rows: np.ndarray, nbins: int = 12) -> None:
 
 
 def write_outputs(out_dir: str, result: ConnectionResult) -> list[str]:
-    """DIR/connection.csv and DIR/connection.png, whole or not at all: both are written to
-    temporary files first and renamed only when both are complete."""
-    os.makedirs(out_dir, exist_ok=True)
-    csv_path = os.path.join(out_dir, "connection.csv")
-    png_path = os.path.join(out_dir, "connection.png")
-    tmp_csv, tmp_png = csv_path + ".part", png_path + ".part.png"
-    try:
-        write_csv(tmp_csv, result.rows)
-        plot_connection(tmp_png, result.rows)
-        os.replace(tmp_csv, csv_path)
-        os.replace(tmp_png, png_path)
-    finally:
-        for p in (tmp_csv, tmp_png):
-            if os.path.exists(p):
-                os.remove(p)
-    return [csv_path, png_path]
+    """DIR/connection.csv and DIR/connection.png, one set (:func:`rodplan.atomic.write_set`)."""
+    from .atomic import write_set
+
+    return write_set(out_dir, {
+        "connection.csv": lambda p: write_csv(p, result.rows),
+        "connection.png": lambda p: plot_connection(p, result.rows),
+    })

@@ -12,14 +12,12 @@ names the key and the value found, e.g.::
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
-import yaml
 
 from . import checks
 from .checks import SEED_MAX as SEED_MAX
@@ -27,6 +25,7 @@ from .errors import InvalidInputError, ProblemError
 from .freeconf import FreeConf
 from .mechanics import Rod
 from .motion import LOCAL_CONNECTIONS as _STRATEGIES
+from .problem_file import finite_float, load_yaml
 from .tolerances import RECHECK_RTOL, box_half_widths
 
 #: local connection strategies (paper section 5.5): straight lines in the chart A, or in B
@@ -35,6 +34,12 @@ DEFAULT_PLANNER = "PRM"
 DEFAULT_TIME_LIMIT = 10.0
 #: RECHECK_RTOL (rodplan.tolerances): the stricter stability check of start, goal, via points
 #: and every output state
+#: largest half width of the sampling box: OMPL's distances are square roots of sums of
+#: squared coordinate differences, which overflow to inf from about 2.7e153 (six coordinates,
+#: differences up to twice the bound); 1e100 keeps them finite with room to spare. Chart points
+#: that large are never stable (the rod would wind about 1e99 times), so no box worth planning
+#: in is refused.
+SAMPLING_MAX = 1e100
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
@@ -60,9 +65,16 @@ def _number(value, key: str, *, strict: bool = True) -> float:
 
 def _vector(value, key: str, n: int) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == n
-            and all(checks.is_real(x) and math.isfinite(x) for x in value)):
+            and all(finite_float(x) is not None for x in value)):
         raise _fail(key, f"must be a list of {n} finite numbers", value)
-    return np.array(value, dtype=float)
+    return np.array([float(x) for x in value])
+
+
+def _box_bound(value, key: str) -> float:
+    x = _number(value, key)
+    if x > SAMPLING_MAX:
+        raise _fail(key, f"must be a finite number > 0 and <= {SAMPLING_MAX:g}", value)
+    return x
 
 
 def _mapping(value, key: str) -> dict:
@@ -73,7 +85,7 @@ def _mapping(value, key: str) -> dict:
         if k not in _KEYS[key]:
             where = f"{prefix}{k}" if isinstance(k, str) else key or "problem"
             raise ProblemError(
-                f"{where}: unknown key {k!r}; valid keys{' of ' + key if key else ''}: "
+                f"{where}: unknown key {checks.show(k)}; valid keys{' of ' + key if key else ''}: "
                 f"{', '.join(_KEYS[key])}"
             )
     for k in _REQUIRED.get(key, ()):
@@ -189,8 +201,8 @@ def validate(problem: Problem, *, check_states: bool = True) -> Problem:
     Loads OMPL (the planner and its parameters are checked by OMPL's registry).
     """
     p = problem
-    _number(p.moment_max, "sampling.moment_max")
-    _number(p.force_max, "sampling.force_max")
+    _box_bound(p.moment_max, "sampling.moment_max")
+    _box_bound(p.force_max, "sampling.force_max")
     # The planner's name and params are checked against the installed OMPL's own planners,
     # so validating (and loading) a problem loads OMPL here, once per process (about 1 s).
     from .planning.registry import check_params
@@ -260,8 +272,8 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
 
     if "sampling" in top:
         box = _mapping(top["sampling"], "sampling")
-        moment_max = _number(box["moment_max"], "sampling.moment_max")
-        force_max = _number(box["force_max"], "sampling.force_max")
+        moment_max = _box_bound(box["moment_max"], "sampling.moment_max")
+        force_max = _box_bound(box["force_max"], "sampling.force_max")
     else:  # the paper's box in the rod's own units
         from .tipmap import default_box
 
@@ -339,13 +351,7 @@ def load_problem(path, *, check_states: bool = True) -> Problem:
         line = e.object[: e.start].count(b"\n") + 1
         raise ProblemError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} "
                            f"at line {line}, offset {e.start})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or "syntax error"
-        raise ProblemError(f"{path}: not valid YAML{where}: {problem}") from None
+    data = load_yaml(text, path)  # bounded and strict (rodplan.problem_file)
     if data is None:
         raise ProblemError(f"{path}: the problem file is empty")
     problem = problem_from_dict(data, os.path.dirname(os.path.abspath(path)),

@@ -128,7 +128,8 @@ def test_command_writes_the_log_summary_and_plot(tmp_path):
     res = rodplan_cli("benchmark", FIGURE1, "--planners", "LazyPRM,RRTConnect", "--runs", "2",
                       "--time", "1", "--seed", "3", "--out", out)
     assert res.returncode == 0, res.stderr[-2000:]  # and no crash at exit
-    assert sorted(os.listdir(out)) == ["benchmark.log", "benchmark.png", "summary.csv"]
+    assert sorted(os.listdir(out)) == [".rodplan.json", "benchmark.log", "benchmark.png",
+                                       "summary.csv"]
     assert (out / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with open(out / "summary.csv") as fh:
         table = list(csv.DictReader(fh))
@@ -206,7 +207,9 @@ def test_exception_in_callback_is_raised(figure1, monkeypatch):
     ({"seed": -1}, "`seed`: must be an integer in [0, 4294967294], got -1"),
     ({"runs": 0}, "`runs`: must be an integer >= 1, got 0"),
     ({"time_limit": 0.0}, "`time_limit`: must be a finite number > 0, got 0.0"),
-    ({"resolution": float("nan")}, "`resolution`: must be a finite number > 0, got nan"),
+    ({"resolution": float("nan")}, "`resolution`: must be a number in [0.00347, 0.5] (coarser "
+     "checks miss invalid stretches of straight lines; finer ones test more than 100000 points "
+     "per segment), got nan"),
 ])
 def test_benchmark_checks_its_arguments_before_running(figure1, kw, message):
     from rodplan.errors import InvalidInputError

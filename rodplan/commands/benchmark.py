@@ -58,8 +58,10 @@ def parse_planners(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from .. import benchmark_stats, jobs
-    from ..export import _write_text, write_atomically
+    from ..atomic import check_output_dir, write_set
+    from ..export import _write_text
     from ..planning.ompl_benchmark import benchmark
+    from ..planning.solve import check_resolution
 
     planners = parse_planners(args.planners)
     runs = option(args.runs, "--runs", checks.integer, int, low=1)
@@ -71,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
+    check_output_dir(out)
+    check_resolution(problem, resolution, "--resolution")
     processes = jobopts.processes(args) or 1
     progress = common.Progress(args.quiet)
     result = benchmark(problem, planners, runs, time_limit=time_limit, seed=seed,
@@ -81,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     title = (f"{stem}: {runs} runs per planner, {result.time_limit:g} s each, local "
              f"connection {result.local_connection}")
     with jobs.deferred_interrupts():
-        written = write_atomically(out, {
+        written = write_set(out, {
             "benchmark.log": _write_text(result.log),
             "summary.csv": _write_text(benchmark_stats.summary_csv(rows)),
             "benchmark.png": lambda path: benchmark_stats.plot(result, rows, path, title),
@@ -104,20 +108,22 @@ def run_class(args: argparse.Namespace, planners: list[str], time_limit: float |
     import io
 
     from .. import problem_classes as pc
-    from ..export import _write_text, write_atomically
+    from ..atomic import check_output_dir, write_set
+    from ..export import _write_text
 
     paths = sorted(glob.glob(os.path.join(args.problem, "*.yaml")))
     if not paths:
         raise InvalidInputError(f"{args.problem}: no problem files (*.yaml) in the directory")
     limit = time_limit if time_limit is not None else 10.0
+    name = os.path.basename(os.path.normpath(args.problem))
+    out = args.out or os.path.join("out", f"{name}-benchmark")
+    check_output_dir(out)
     rows = list(pc.run_problems(paths, planners, limit, progress=common.Progress(args.quiet)))
     buf = io.StringIO()
     w = csv.DictWriter(buf, list(rows[0]))
     w.writeheader()
     w.writerows(rows)
-    name = os.path.basename(os.path.normpath(args.problem))
-    out = args.out or os.path.join("out", f"{name}-benchmark")
-    written = write_atomically(out, {"runs.csv": _write_text(buf.getvalue())})
+    written = write_set(out, {"runs.csv": _write_text(buf.getvalue())})
     print(pc.table(pc.summarize(rows, limit)))
     print(f"{len(paths)} problems x {len(planners)} planners, {limit:g} s each; wrote "
           f"{', '.join(written)}")

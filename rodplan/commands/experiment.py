@@ -131,10 +131,10 @@ def summary(result, written: list[str]) -> list[str]:
 
 def _connection_run(args: argparse.Namespace) -> int:
     from .. import jobs
+    from ..atomic import check_output_dir
     from ..experiments import run_connection, write_outputs
 
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise InvalidInputError(f"--out: {args.out!r} exists and is not a directory")
+    check_output_dir(args.out)
     pairs = option(args.pairs, "--pairs", checks.integer, int, low=1)
     seed = option(args.seed, "--seed", checks.seed, int)
     triples = stiffness_list(args.stiffness)
@@ -145,11 +145,7 @@ def _connection_run(args: argparse.Namespace) -> int:
                             radius=radius, processes=processes, progress=not args.quiet,
                             out_dir=args.out, cluster=args.cluster, resume=args.resume)
     with jobs.deferred_interrupts():
-        try:
-            written = write_outputs(args.out, result)
-        except OSError as e:
-            raise InvalidInputError(f"--out: cannot write to {args.out!r} ({e.strerror})") \
-                from None
+        written = write_outputs(args.out, result)  # one set (rodplan.atomic.write_set)
         jobs.clear(args.out, "connection")
     print("\n".join(summary(result, written)))
     return EXIT_OK

@@ -42,9 +42,11 @@ def run(args: argparse.Namespace) -> int:
     time_limit = option(args.time, "--time", checks.time_limit)
     seed = option(args.seed, "--seed", checks.seed, int)
     resolution = option(args.resolution, "--resolution", checks.number)
+    from ..atomic import check_output_dir
     from ..export import write_result
     from ..planning import plan
     from ..planning.registry import planner_class
+    from ..planning.solve import check_resolution
 
     if args.planner is not None:
         try:
@@ -62,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         say(f"note: planner.params of the file are for {problem.planner}; not used with "
             f"--planner {args.planner}")
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.problem))[0])
+    check_output_dir(out)  # before planning, not after
+    check_resolution(problem, resolution, "--resolution")
     progress = Progress(args.quiet)
     planner, roadmap = args.planner, None
     if args.roadmap is not None:

@@ -32,15 +32,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import plots
+    from ..atomic import check_output_file
 
     frames = option(args.frames, "--frames", checks.integer, int, low=2)
     out = plots.load_plan_output(args.out_dir)
-    written = [
-        plots.storyboard(out, args.png or os.path.join(args.out_dir, "storyboard.png")),
-        plots.chart_plot(out, args.chart or os.path.join(args.out_dir, "chart.png")),
-    ]
-    if args.gif is not None:
-        gif = args.gif or os.path.join(args.out_dir, DEFAULT_ANIMATION)
+    png = args.png or os.path.join(args.out_dir, "storyboard.png")
+    chart = args.chart or os.path.join(args.out_dir, "chart.png")
+    gif = None if args.gif is None else args.gif or os.path.join(args.out_dir, DEFAULT_ANIMATION)
+    for opt, path in (("--png", png), ("--chart", chart), ("--gif", gif)):
+        if path:
+            check_output_file(path, opt)
+    written = [plots.storyboard(out, png), plots.chart_plot(out, chart)]
+    if gif is not None:
         written.append(plots.animation(out, gif, frames=frames))
     print(f"wrote {', '.join(written)}")
     if args.window:

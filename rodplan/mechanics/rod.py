@@ -144,6 +144,7 @@ class Rod:
         about 0.02 of the length).
         """
         A = points_fast(A)
+        rtol = checks.rtol(rtol, "`rtol`")
         k = len(A)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
@@ -200,6 +201,7 @@ class Rod:
     # ---- the whole equilibrium ----
     def equilibrium(self, a, n: int = 101, rtol: float = ACCURATE_RTOL) -> Equilibrium:
         """The equilibrium for chart point a, with ``n`` nodes evenly spaced in s."""
+        rtol = checks.rtol(rtol, "`rtol`")
         A, single = as_chart_points(a)
         if not single:
             raise InvalidInputError(f"`a` must have shape (6,), got shape {np.shape(a)}")
@@ -258,6 +260,7 @@ class Rod:
         SO(3).
         """
         A = as_chart_points(A)[0] if verdict else points_fast(A)
+        rtol = checks.rtol(rtol, "`rtol`")
         k = len(A)
         T = np.empty((k, 4, 4))
         J = np.empty((k, 6, 6))
@@ -351,6 +354,7 @@ class Rod:
         0 outside the chart.
         """
         A = points_fast(A)
+        rtol = checks.rtol(rtol, "`rtol`")
         n = int(n)
         t_nodes = self._nodes.get(n)
         if t_nodes is None:

@@ -49,8 +49,7 @@ from ..motion import LOCAL_CONNECTIONS
 from ..problem import Problem
 from ._ompl import og, ot
 from .registry import VALID_MILESTONES, make_planner, planner_class
-from .solve import _Run, seed_rngs
-from .validity import default_resolution
+from .solve import _Run, check_resolution, ompl_seconds, seed_rngs
 
 #: rodplan's properties of every run (name and OMPL type -> meaning)
 RUN_PROPERTIES = {
@@ -218,8 +217,7 @@ def benchmark(problem: Problem, planners: list[str], runs: int, time_limit: floa
     if seed is None:
         seed = problem.seed if problem.seed is not None else 0
     seed = checks.seed(seed, "`seed`")
-    res = (default_resolution(problem.rod) if resolution is None
-           else checks.number(resolution, "`resolution`"))
+    res = check_resolution(problem, resolution)
     # OMPL's simplifySolution shortcuts by interpolating along segments: straight lines in A only
     strategy = LOCAL_CONNECTIONS[problem.local_connection]
     simplify = bool(simplify) and strategy.interpolating_shortcuts
@@ -331,7 +329,7 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
     bench.setPreRunEvent(run.events[0])
     bench.setPostRunEvent(run.events[1])
     req = ot.Benchmark.Request()
-    req.maxTime = float(limit)
+    req.maxTime = ompl_seconds(limit)
     req.maxMem = MAX_MEMORY_MB
     req.runCount = int(runs)
     req.displayProgress = False  # OMPL's progress bar goes to stdout

@@ -17,7 +17,7 @@ Build (:func:`build`):
    once) and ``DIR/roadmap.json`` (:func:`sidecar`): the rod, the box, the resolution, the
    metric's w, the obstacles, a hash of them (``key_hash``), the file's SHA-256, the counts
    and the build's figures. Both files are written to temporary names and renamed
-   (``export.write_atomically``); a build that is interrupted leaves no roadmap, and a pair of
+   (``atomic.write_set``); a build that is interrupted leaves no roadmap, and a pair of
    files that do not belong together is refused (the SHA-256).
 
 Query (``plan(problem, roadmap=load(DIR, problem))``): the roadmap must be of the same rod,
@@ -252,7 +252,7 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
           neighbors: int = DEFAULT_NEIGHBORS, processes: int = 1, seed: int = 0,
           resolution: float | None = None, progress=None) -> dict:
     """Build, store (all or nothing) and return the sidecar's content (module docstring)."""
-    from ..export import write_atomically
+    from ..atomic import write_set
 
     g = build_graph(problem, milestones, neighbors, processes, seed, resolution, progress)
     chart, space, si = _space_information(problem, g.w)
@@ -275,7 +275,7 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
             json.dump(side, f, indent=1)
             f.write("\n")
 
-    write_atomically(out_dir, {FILE: write_ompl, SIDECAR: write_json})
+    write_set(out_dir, {FILE: write_ompl, SIDECAR: write_json})
     return side
 
 
