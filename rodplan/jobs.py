@@ -28,6 +28,7 @@ removes the chunk directory: it exists only while a run is unfinished.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import multiprocessing as mp
@@ -190,6 +191,15 @@ def clear(out_dir: str, name: str) -> None:
     for n in os.listdir(cdir):
         os.unlink(os.path.join(cdir, n))
     os.rmdir(cdir)
+
+
+def _remove_empty(out_dir: str, name: str, out_existed: bool) -> None:
+    """The chunk directory of a run that kept nothing, and out_dir if the run made it and it
+    is empty now."""
+    with contextlib.suppress(OSError):
+        clear(out_dir, name)
+        if not out_existed:
+            os.rmdir(out_dir)
 
 
 # ---- signals ----
@@ -371,6 +381,7 @@ def run_job(job: Job, out_dir: str | None, processes: int | None = None, cluster
     sizes = list(job.sizes) if job.sizes is not None else [1] * n
     digest = job.digest
     ex = _Dask(cluster, job.name, digest) if cluster is not None else None
+    out_existed = out_dir is not None and os.path.isdir(out_dir)
     try:
         if out_dir is None:  # nothing written, nothing to resume
             cdir, found = None, {}
@@ -417,6 +428,11 @@ def run_job(job: Job, out_dir: str | None, processes: int | None = None, cluster
             raise Interrupted(f"after {kept} of {n} chunks", signum) from None
         raise Interrupted(f"{kept} of {n} chunks are kept in {cdir}; run the same command "
                           "with --resume to finish", signum) from None
+    except Exception:
+        # a failed run that kept no chunk leaves no chunk directory (and no --out it made)
+        if cdir is not None and not any(x.startswith(digest + "-") for x in os.listdir(cdir)):
+            _remove_empty(out_dir, job.name, out_existed)
+        raise
     finally:
         bar.close()
         ex.close(abort)
