@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import sys
 
+#: the modules whose kernels every 3-D plan uses
+KERNEL_MODULES = ("rodplan.mechanics._kernel", "rodplan.collision.geometry")
+
 
 def cache_is_cold() -> bool:
-    """True if some module of rodplan with numba kernels has none of them cached (valid).
+    """True if one of the 3-D rod's kernel modules (``KERNEL_MODULES``: the rod's mechanics
+    and the collision geometry) has none of its compiled functions cached (valid).
 
-    Looks at the compiled functions of every loaded rodplan module, after loading the two
-    that hold kernels (the rod's mechanics and the collision geometry). Reads numba's cache
-    index files through numba's own (internal) cache objects; if that fails, says False.
+    Other modules with kernels (the planar rod's) are left out: a user who never plans a
+    planar rod never compiles them, and must not be told at every run that they are cold.
+    Reads numba's cache index files through numba's own (internal) cache objects; if that
+    fails, says False.
     """
     import rodplan.collision
     import rodplan.mechanics  # noqa: F401  (load the kernels' modules)
@@ -26,8 +31,9 @@ def cache_is_cold() -> bool:
         from numba.core.registry import CPUDispatcher
     except ImportError:  # pragma: no cover - numba is a dependency
         return False
-    for name, module in list(sys.modules.items()):
-        if not name.startswith("rodplan.") or module is None:
+    for name in KERNEL_MODULES:
+        module = sys.modules.get(name)
+        if module is None:
             continue
         try:
             files = [f._cache._cache_file for f in vars(module).values()
