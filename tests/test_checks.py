@@ -68,7 +68,8 @@ def test_the_error_class_and_the_value_shown_are_the_callers():
         checks.time_limit("soon", "planner.time_limit", error=ProblemError)
     assert _message(checks.integer, 0, "--runs", low=1, got="0") == (
         "--runs: must be an integer >= 1, got '0'")
-    assert len(checks.show(list(range(100)))) == 80
+    # long values are shown shortened (problem_file.short_repr): the first items, then "..."
+    assert checks.show(list(range(100))) == "[0, 1, 2, 3, 4, 5, 6, 7, ...]"
 
 
 def test_no_via_refuses_a_problem_with_via_points():

@@ -220,7 +220,9 @@ def test_roadmap_build_cli_writes_both_files_or_refuses(tmp_path):
     res = rodplan("roadmap", "build", path, "--milestones", "12", "--neighbors", "3",
                   "--processes", "1", "--out", tmp_path / "r", "--quiet")
     assert res.returncode == 0, res.stderr
-    assert sorted(os.listdir(tmp_path / "r")) == ["roadmap.json", "roadmap.ompl"]
+    # the two files and the manifest of what rodplan wrote (atomic.write_set)
+    assert sorted(os.listdir(tmp_path / "r")) == [".rodplan.json", "roadmap.json",
+                                                  "roadmap.ompl"]
     with open(tmp_path / "r" / "roadmap.json") as f:
         side = json.load(f)
     assert side["milestones"] == 12 and side["rod"]["stiffness"] == [1.0, 1.0, 1.0]
