@@ -127,6 +127,58 @@ def test_query_on_loaded_roadmap(built, planner):
     assert any(np.min(np.linalg.norm(g.milestones - a, axis=1)) < 1e-9 for a in inner)
 
 
+def test_edge_points_are_the_motion_validators():
+    """The build's points of many edges at once are the motion validator's points of each
+    (``Checker.segment``), without the end milestone; an edge shorter than the resolution
+    has none."""
+    from rodplan.motion import Checker
+    from rodplan.planning import roadmap as rm
+    from rodplan.problem import problem_from_dict
+
+    problem = problem_from_dict(_free_problem())
+    checker = Checker(problem.freeconf, 0.5)
+    rng = np.random.default_rng(4)
+    A0 = rng.uniform(-1, 1, (7, 6)) * problem.half_widths
+    A1 = A0 + rng.normal(0, 1, (7, 6)) * [1, 1, 1, 5, 5, 5]
+    A1[3] = A0[3] + 0.1  # |a1 - a0| = 0.245 < 0.5: no inner point
+    P, owner = rm.edge_points(A0, A1, 0.5)
+    for i in range(7):
+        want = checker.segment(A0[i], A1[i])[:-1]
+        np.testing.assert_array_equal(P[owner == i], want)
+    assert not np.any(owner == 3)
+
+
+def test_same_problem_trusts_stored_edges_only(built):
+    """For the problem it was built for, the validators know the stored milestones and edges
+    (no FREECONF call for them; PRM's roadmap is not checked again when read), and nothing
+    else; with an obstacle added nothing is known."""
+    from rodplan.planning import roadmap as rm
+    from rodplan.planning.solve import _Run, seed_rngs
+
+    problem, g, _, tmp = built
+    R = rm.load(str(tmp / "rm"), problem)
+    run = _Run(problem, g.resolution, seed_rngs(0), None, None, False, "PRM")
+    pd = rm.read_for(R, "PRM", run)
+    assert run.checker.checks == 0 and pd.numEdges() == len(g.edges)
+    known = run.motion.known
+    assert known is run.validity.known is not None
+    V, E, _ = rm.graph_of(pd, run.chart)
+    stored = {tuple(sorted(e)) for e in E.tolist()}
+    i, j = g.edges[0]
+    assert known.motion(V[i], V[j]) and known.motion(V[j], V[i]) and known.state(V[i])
+    non = next((a, b) for a in range(len(V)) for b in range(a + 1, len(V))
+               if (a, b) not in stored)
+    assert not known.motion(V[non[0]], V[non[1]])
+    assert not known.state(V[i] + 1e-9) and not known.motion(V[i] + 1e-9, V[j])
+    # a new obstacle: the same roadmap, nothing known
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.0, 0.0]
+    blocked = problem.replace(obstacles=(Obstacle.sphere(0.05, T),))
+    run2 = _Run(blocked, g.resolution, seed_rngs(0), None, None, False, "LazyPRM")
+    rm.read_for(rm.load(str(tmp / "rm"), blocked), "LazyPRM", run2)
+    assert run2.motion.known is None and run2.validity.known is None
+
+
 @pytest.mark.slow
 def test_reuse_with_a_new_obstacle_avoids_it(built):
     """A sphere put on the rod's shape at a point of the path found without it: the path
@@ -243,3 +295,32 @@ def test_benchmark_classes_reproducible_from_seed():
     from rodplan.problem import problem_from_dict
 
     problem_from_dict(a)
+
+
+@pytest.mark.slow
+def test_build_on_a_local_dask_cluster_is_the_build_here(tmp_path, monkeypatch):
+    """``build(cluster=...)`` (``rodplan roadmap build --cluster``) on a LocalCluster of two
+    worker processes, small chunks so that both get several: the same milestones, edges and
+    weights as in this process; the chunk directories are gone once the roadmap is written."""
+    distributed = pytest.importorskip("distributed")
+    from rodplan.planning import roadmap as rm
+    from rodplan.problem import problem_from_dict
+
+    monkeypatch.setattr(rm, "CHUNK", 16)
+    monkeypatch.setattr(rm, "EDGE_TASK", 40)
+    problem = problem_from_dict(_free_problem())
+    here = rm.build_graph(problem, 64, 5, processes=1, seed=5)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        side = rm.build(problem, str(tmp_path / "rm"), 64, 5, seed=5,
+                        cluster=cluster.scheduler_address)
+    assert "Dask cluster" in side["where"]
+    assert side["edges"] == len(here.edges) and side["candidate_edges"] > 2 * rm.EDGE_TASK
+    from rodplan.planning.solve import _Run, seed_rngs
+
+    run = _Run(problem, here.resolution, seed_rngs(0), None, None, False, "LazyPRM")
+    V, E, W = rm.graph_of(rm.load(str(tmp_path / "rm"), problem).read(run.si), run.chart)
+    np.testing.assert_allclose(V, here.milestones, rtol=0, atol=1e-12)
+    assert {tuple(sorted(e)) for e in E.tolist()} == set(map(tuple, here.edges.tolist()))
+    assert sorted(os.listdir(tmp_path / "rm")) == [".rodplan.json", "roadmap.json",
+                                                  "roadmap.ompl"]

@@ -3,15 +3,16 @@ OMPL PlannerData, and queries on them with PRM or LazyPRM.
 
 Build (:func:`build`):
 
-1. Milestones: uniform samples of the box checked with the problem's FREECONF in batches, in
-   ``processes`` worker processes; chunk k of :data:`CHUNK` milestones is drawn from
+1. Milestones: uniform samples of the box checked with the problem's FREECONF in batches;
+   chunk k of :data:`CHUNK` milestones is drawn from
    ``numpy.random.default_rng([seed, k])``, so the roadmap depends on the seed, not on the
    number of processes.
 2. Edges: each milestone to its ``neighbors`` nearest in the planner's coordinates y = w a
    (:mod:`.metric`; the metric OMPL's PRM uses), each pair once; an edge is the straight line
    in the chart, checked by FREECONF at the points t = j / n, n = ceil(|a' - a| / resolution)
    (the motion validator's points, :class:`.validity.Checker`), the points of many edges in one
-   batch, in the worker processes. Only valid edges are kept, weighted by their length in y
+   batch (sorted by their curvature bound, which sets the centre line's node count). Only
+   valid edges are kept, weighted by their length in y
    (OMPL's path-length cost).
 3. Storage: ``DIR/roadmap.ompl`` (``ompl.base.PlannerDataStorage``; states in y, each edge
    once) and ``DIR/roadmap.json`` (:func:`sidecar`): the rod, the box, the resolution, the
@@ -20,14 +21,32 @@ Build (:func:`build`):
    (``atomic.write_set``); a build that is interrupted leaves no roadmap, and a pair of
    files that do not belong together is refused (the SHA-256).
 
+Steps 1 and 2 are each a :class:`rodplan.jobs.Job` (:func:`milestone_chunk`,
+:func:`edge_chunk`) run by :func:`rodplan.jobs.run_job`: in this process, on local processes
+or on a Dask cluster, with the same results; an interrupted build keeps its finished chunks in
+``DIR/roadmap-milestones.chunks`` and ``DIR/roadmap-edges.chunks`` (``resume`` finishes it;
+they are removed with the roadmap written).
+
 Query (``plan(problem, roadmap=load(DIR, problem))``): the roadmap must be of the same rod,
 box, resolution and metric (else :class:`~rodplan.errors.InvalidInputError`); the obstacles may
-differ. Its edges are never trusted: LazyPRM (the default) starts from the PlannerData with
-every vertex and edge of unknown validity and checks those of each candidate path against the
-problem's FREECONF (OMPL's lazy collision checking); PRM gets a PlannerData of the vertices and
-edges that pass FREECONF again when the roadmap is loaded (all of them, in batches: slower to
-load, the query then runs on checked edges). Start and goal are added by the planner and
-joined to their nearest milestones; it keeps sampling if they do not connect.
+differ.
+
+* Another problem (new obstacles, another base pose or strain limit, a robot's checks): the
+  edges are never trusted. LazyPRM (the default) starts from the PlannerData with every
+  vertex and edge of unknown validity and checks those of each candidate path against the
+  problem's FREECONF (OMPL's lazy collision checking); PRM gets a PlannerData of the vertices
+  and edges that pass FREECONF again when the roadmap is loaded (all of them, in batches:
+  slower to load, the query then runs on checked edges).
+* The very problem it was built for (the hash of rod, box, resolution, metric, obstacles,
+  base pose and strain limit matches, the file's SHA-256 matches the sidecar, no robot): its
+  milestones and edges were checked by this FREECONF at these points, so checking them again
+  could only repeat the verdicts. PRM starts from the PlannerData as stored, and the state and
+  motion validators of both planners answer "valid" for the stored milestones and edges
+  (:class:`Known`) and check everything else (the start, the goal, their edges, new
+  milestones) as usual.
+
+Start and goal are added by the planner and joined to their nearest milestones; it keeps
+sampling if they do not connect.
 
 A build checks FREECONF only (the rod, its self-collision and the obstacles); a robot's
 checks of a problem (its joints, its own collisions) are made by the query, lazily (LazyPRM)
@@ -39,13 +58,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import multiprocessing as mp
 import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import jobs
+from ..collision.sampling import curvature_bound
 from ..errors import InvalidInputError
 from ..problem import Problem
 from ._ompl import ob, og
@@ -67,6 +87,9 @@ POINT_BATCH = 4096
 ROADMAP_PLANNERS = ("LazyPRM", "PRM")
 DEFAULT_MILESTONES = 1000
 DEFAULT_NEIGHBORS = 10
+#: the build's two jobs (their chunk directories OUT/<name>.chunks exist while unfinished)
+MILESTONE_JOB = "roadmap-milestones"
+EDGE_JOB = "roadmap-edges"
 
 
 # ---- what a roadmap is of ----
@@ -86,9 +109,14 @@ def _obstacle_digest(o) -> dict:
 def key_of(problem: Problem, resolution: float, w: np.ndarray) -> dict:
     """What a roadmap must match to be used for ``problem`` (rod, box, resolution, metric)."""
     rod = problem.rod
+    of_rod = {"stiffness": [float(x) for x in rod.stiffness], "radius": float(rod.radius),
+              "length": float(rod.length)}
+    weight = float(getattr(rod, "weight", 0.0) or 0.0)
+    if weight != 0.0:  # a heavy rod's mechanics depend on its weight and gravity's direction
+        of_rod["weight"] = weight
+        of_rod["gravity"] = np.asarray(rod.gravity, float).round(12).tolist()
     return {
-        "rod": {"stiffness": [float(x) for x in rod.stiffness], "radius": float(rod.radius),
-                "length": float(rod.length)},
+        "rod": of_rod,
         "sampling": {"moment_max": float(problem.moment_max),
                      "force_max": float(problem.force_max)},
         "resolution": float(resolution),
@@ -98,9 +126,13 @@ def key_of(problem: Problem, resolution: float, w: np.ndarray) -> dict:
 
 
 def obstacles_of(problem: Problem) -> dict:
-    """The obstacles and base pose a roadmap's edges were checked against."""
-    return {"obstacles": [_obstacle_digest(o) for o in problem.obstacles],
-            "base_pose": np.asarray(problem.base_pose, float).round(12).tolist()}
+    """The obstacles, base pose and strain limit a roadmap's edges were checked against."""
+    out = {"obstacles": [_obstacle_digest(o) for o in problem.obstacles],
+           "base_pose": np.asarray(problem.base_pose, float).round(12).tolist()}
+    limit = problem.strain_limit
+    if limit is not None:
+        out["strain_limit"] = float(limit.limit)
+    return out
 
 
 def key_hash(key: dict, obstacles: dict) -> str:
@@ -117,58 +149,70 @@ def _file_sha256(path: str) -> str:
     return h.hexdigest()
 
 
-# ---- worker processes (fork: they inherit _WORK) ----
-_WORK: dict = {}
-
-
-def _sample_chunk(args) -> np.ndarray:
-    seed, chunk, count = args
-    fc, h = _WORK["freeconf"], _WORK["h"]
-    rng = np.random.default_rng([int(seed), int(chunk)])
+# ---- the build's chunks (rodplan.jobs: this process, local processes or a Dask cluster) ----
+def milestone_chunk(shared, chunk) -> list:
+    """Chunk k of the milestones: ``count`` valid uniform samples of the box drawn from
+    ``numpy.random.default_rng([seed, k])`` (a list of rows, JSON-exact)."""
+    problem = shared[0]
+    seed, k, count = chunk
+    fc, h = problem.freeconf, problem.half_widths
+    rng = np.random.default_rng([int(seed), int(k)])
     out, have = [], 0
     while have < count:
-        A = rng.uniform(-h, h, (SAMPLE_BATCH, 6))
+        A = rng.uniform(-h, h, (SAMPLE_BATCH, len(h)))
         ok, _ = fc.check_batch(A)
         out.append(A[ok])
         have += int(ok.sum())
-    return np.vstack(out)[:count]
+    return np.vstack(out)[:count].tolist()
 
 
-def _check_edges(args) -> tuple[np.ndarray, int]:
-    """(valid (m,), points checked) of the straight lines between rows of A0 and A1."""
-    A0, A1 = args
-    checker = _WORK["checker"]
-    segs = [checker.segment(a0, a1) for a0, a1 in zip(A0, A1, strict=True)]
-    owner = np.repeat(np.arange(len(segs)), [len(s) for s in segs])
-    P = np.vstack(segs)
+def edge_chunk(shared, chunk) -> dict:
+    """Valid flags of the straight lines between the rows of A0 and A1 (their ends are
+    milestones), and the points checked."""
+    problem, resolution = shared
+    A0, A1 = (np.array(x, dtype=float).reshape(-1, 6) for x in chunk)
+    valid, points = check_edges(Checker(problem.freeconf, resolution), A0, A1)
+    return {"valid": valid.tolist(), "points": points}
+
+
+def edge_points(A0: np.ndarray, A1: np.ndarray, resolution: float):
+    """The interior tested points of the straight lines A0[i] -> A1[i] (rows of (m, 6)):
+    a0 + t (a1 - a0), t = j / n, j = 1..n-1, n = max(1, ceil(|a1 - a0| / resolution)) (the
+    motion validator's points, ``connect.line_points``, without the two ends, which are
+    milestones checked already), for all lines at once: (P (p, 6), owner (p,) line index)."""
+    D = A1 - A0
+    n = np.maximum(1, np.ceil(np.linalg.norm(D, axis=1) / resolution)).astype(np.int64)
+    inner = n - 1
+    owner = np.repeat(np.arange(len(A0)), inner)
+    first = np.cumsum(inner) - inner  # index in P of each line's j = 1
+    j = np.arange(len(owner)) - first[owner] + 1
+    t = (j * (1.0 / n[owner]))[:, None]  # as np.linspace(0, 1, n + 1) spaces them
+    return A0[owner] * (1 - t) + A1[owner] * t, owner
+
+
+def check_points(freeconf, P: np.ndarray, batch: int = POINT_BATCH) -> np.ndarray:
+    """FREECONF of many points expected to be valid (no screening pass), in batches of
+    similar curvature bound: the centre line's node count follows the largest bound of a
+    batch (``FreeConf.nodes_for``), so sorting by it makes the batches' counts fit their
+    points."""
     ok = np.empty(len(P), bool)
-    for i in range(0, len(P), POINT_BATCH):
-        ok[i:i + POINT_BATCH] = checker.freeconf.check_batch(P[i:i + POINT_BATCH],
-                                                             screen=False)[0]
-    bad = np.zeros(len(segs), bool)
-    np.logical_or.at(bad, owner, ~ok)
+    if not len(P):
+        return ok
+    order = np.argsort(curvature_bound(freeconf.rod.stiffness, P), kind="stable")
+    for i in range(0, len(P), batch):
+        sel = order[i:i + batch]
+        ok[sel] = freeconf.check_batch(P[sel], screen=False)[0]
+    return ok
+
+
+def check_edges(checker: Checker, A0: np.ndarray, A1: np.ndarray) -> tuple[np.ndarray, int]:
+    """(valid (m,), points checked) of the straight lines between rows of A0 and A1 (their
+    ends are milestones, valid)."""
+    P, owner = edge_points(A0, A1, checker.resolution)
+    ok = check_points(checker.freeconf, P)
+    bad = np.zeros(len(A0), bool)
+    bad[owner[~ok]] = True
     return ~bad, len(P)
-
-
-def _pool_map(fn, tasks, processes: int, progress, what: str):
-    out = []
-    t0 = time.perf_counter()
-    if processes <= 1:
-        it = map(fn, tasks)
-        pool = None
-    else:
-        pool = mp.get_context("fork").Pool(processes)
-        it = pool.imap(fn, tasks)
-    try:
-        for k, r in enumerate(it, 1):
-            out.append(r)
-            if progress is not None:
-                progress(f"{what}: {k} of {len(tasks)} tasks, {time.perf_counter() - t0:.0f} s")
-    finally:
-        if pool is not None:
-            pool.terminate()
-            pool.join()
-    return out
 
 
 # ---- building ----
@@ -187,11 +231,17 @@ class BuildResult:
     build_s: float
     w: np.ndarray
     resolution: float
+    where: str = "this process"
 
 
-def build_graph(problem: Problem, milestones: int, neighbors: int, processes: int = 1,
-                seed: int = 0, resolution: float | None = None, progress=None) -> BuildResult:
-    """Milestones and checked edges (module docstring, steps 1 and 2)."""
+def build_graph(problem: Problem, milestones: int, neighbors: int, processes: int | None = 1,
+                seed: int = 0, resolution: float | None = None, progress=None,
+                out_dir: str | None = None, cluster: str | None = None,
+                resume: bool = False) -> BuildResult:
+    """Milestones and checked edges (module docstring, steps 1 and 2), each step a
+    :class:`rodplan.jobs.Job` run by :func:`rodplan.jobs.run_job` on ``processes`` local
+    processes or the Dask cluster at ``cluster``, chunk files in ``out_dir`` (``resume``:
+    keep those of an interrupted build)."""
     from scipy.spatial import cKDTree
 
     if problem.local_connection != "A":
@@ -204,26 +254,37 @@ def build_graph(problem: Problem, milestones: int, neighbors: int, processes: in
         raise InvalidInputError(f"--neighbors: must be an integer >= 1, got {neighbors!r}")
     res = default_resolution(problem.rod) if resolution is None else float(resolution)
     w = chart_scale(problem.rod, problem.moment_max, problem.force_max)
-    _WORK.update(freeconf=problem.freeconf, h=problem.half_widths,
-                 checker=Checker(problem.freeconf, res))
+    where = {"processes": processes, "cluster": cluster, "resume": resume,
+             "progress": progress is not None}
+    params = {"hash": key_hash(key_of(problem, res, w), obstacles_of(problem)),
+              "milestones": n, "seed": int(seed), "chunk": CHUNK}
     t0 = time.perf_counter()
-    chunks = [(seed, c, min(CHUNK, n - c * CHUNK)) for c in range(math.ceil(n / CHUNK))]
-    M = np.vstack(_pool_map(_sample_chunk, chunks, processes, progress, "milestones"))
+    chunks = [(int(seed), c, min(CHUNK, n - c * CHUNK)) for c in range(math.ceil(n / CHUNK))]
+    job = jobs.Job(MILESTONE_JOB, milestone_chunk, (problem,), chunks, params,
+                   sizes=[c[2] for c in chunks], unit="milestone")
+    done = jobs.run_job(job, out_dir, **where)
+    M = np.array([row for r in done.results for row in r], dtype=float).reshape(-1, 6)
     t1 = time.perf_counter()
     Y = M * w
     kk = min(k + 1, n)
     _, idx = cKDTree(Y).query(Y, kk)
     pairs = {(min(i, int(j)), max(i, int(j))) for i in range(n) for j in idx[i, 1:] if j != i}
     E = np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
-    tasks = [(M[E[i:i + EDGE_TASK, 0]], M[E[i:i + EDGE_TASK, 1]])
+    tasks = [(M[E[i:i + EDGE_TASK, 0]].tolist(), M[E[i:i + EDGE_TASK, 1]].tolist())
              for i in range(0, len(E), EDGE_TASK)]
-    res_edges = _pool_map(_check_edges, tasks, processes, progress, "edges")
-    valid = np.concatenate([r[0] for r in res_edges]) if res_edges else np.zeros(0, bool)
-    points = int(sum(r[1] for r in res_edges))
+    job = jobs.Job(EDGE_JOB, edge_chunk, (problem, res), tasks,
+                   {**params, "neighbors": k, "resolution": res, "edge_task": EDGE_TASK},
+                   sizes=[len(t[0]) for t in tasks], unit="edge")
+    done = jobs.run_job(job, out_dir, **where)
+    res_edges = done.results
+    valid = (np.concatenate([np.array(r["valid"], bool) for r in res_edges]) if res_edges
+             else np.zeros(0, bool))
+    points = int(sum(r["points"] for r in res_edges))
     t2 = time.perf_counter()
     E = E[valid]
     weights = np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1)
-    return BuildResult(M, E, weights, len(valid), points, t1 - t0, t2 - t1, t2 - t0, w, res)
+    return BuildResult(M, E, weights, len(valid), points, t1 - t0, t2 - t1, t2 - t0, w, res,
+                       done.where)
 
 
 def _space_information(problem: Problem, w: np.ndarray):
@@ -249,19 +310,24 @@ def planner_data(si, chart: Chart, space, M: np.ndarray, E: np.ndarray,
 
 
 def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
-          neighbors: int = DEFAULT_NEIGHBORS, processes: int = 1, seed: int = 0,
-          resolution: float | None = None, progress=None) -> dict:
-    """Build, store (all or nothing) and return the sidecar's content (module docstring)."""
-    from ..atomic import write_set
+          neighbors: int = DEFAULT_NEIGHBORS, processes: int | None = 1, seed: int = 0,
+          resolution: float | None = None, progress=None, cluster: str | None = None,
+          resume: bool = False) -> dict:
+    """Build, store (all or nothing) and return the sidecar's content (module docstring);
+    where the chunks run: :func:`build_graph`."""
+    from ..atomic import check_output_dir, write_set
 
-    g = build_graph(problem, milestones, neighbors, processes, seed, resolution, progress)
+    check_output_dir(out_dir)
+    g = build_graph(problem, milestones, neighbors, processes, seed, resolution, progress,
+                    out_dir, cluster, resume)
     chart, space, si = _space_information(problem, g.w)
     pd = planner_data(si, chart, space, g.milestones, g.edges, g.weights)
     key, obstacles = key_of(problem, g.resolution, g.w), obstacles_of(problem)
     side = {"format": FORMAT, **key, **obstacles, "hash": key_hash(key, obstacles),
             "milestones": len(g.milestones), "edges": len(g.edges),
             "neighbors": int(neighbors), "candidate_edges": g.candidate_edges,
-            "points_checked": g.points_checked, "processes": int(processes),
+            "points_checked": g.points_checked,
+            "where": g.where,
             "seed": int(seed), "sample_s": round(g.sample_s, 3), "edge_s": round(g.edge_s, 3),
             "build_s": round(g.build_s, 3)}
 
@@ -275,7 +341,10 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
             json.dump(side, f, indent=1)
             f.write("\n")
 
-    write_set(out_dir, {FILE: write_ompl, SIDECAR: write_json})
+    with jobs.deferred_interrupts():
+        write_set(out_dir, {FILE: write_ompl, SIDECAR: write_json})
+        for name in (MILESTONE_JOB, EDGE_JOB):
+            jobs.clear(out_dir, name)
     return side
 
 
@@ -352,8 +421,9 @@ def _close(a, b) -> bool:
     return a == b
 
 
-def graph_of(pd, chart: Chart) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(vertices (n, 6) chart points, edges (e, 2) as stored, weights (e,)) of a PlannerData."""
+def graph_of(pd, chart: Chart, weights: bool = True):
+    """(vertices (n, 6) chart points, edges (e, 2) as stored, weights (e,) or None) of a
+    PlannerData."""
     from ._ompl import ou
 
     n = pd.numVertices()
@@ -364,10 +434,40 @@ def graph_of(pd, chart: Chart) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for i in range(n):
         pd.getEdges(i, lst)
         for j in list(lst):
-            pd.getEdgeWeight(i, j, c)
             E.append((i, int(j)))
-            W.append(c.value())
-    return V, np.array(E, dtype=np.int64).reshape(-1, 2), np.array(W, float)
+            if weights:
+                pd.getEdgeWeight(i, j, c)
+                W.append(c.value())
+    return (V, np.array(E, dtype=np.int64).reshape(-1, 2),
+            np.array(W, float) if weights else None)
+
+
+class Known:
+    """The milestones and edges of a roadmap built for this very problem (module docstring):
+    :meth:`state` and :meth:`motion` say whether a chart point is a stored milestone and a
+    pair of them a stored edge, by the exact numbers OMPL hands back (the stored states, read
+    through the same Chart). ``hits`` counts the answers given without a check."""
+
+    def __init__(self, V: np.ndarray, E: np.ndarray):
+        self.index = {v: i for i, v in enumerate(map(tuple, V.tolist()))}
+        n = len(V)
+        self.edges = set((E[:, 0] * n + E[:, 1]).tolist()) | set((E[:, 1] * n + E[:, 0]).tolist())
+        self.n = n
+        self.hits = 0
+
+    def state(self, a: np.ndarray) -> bool:
+        if tuple(a.tolist()) in self.index:
+            self.hits += 1
+            return True
+        return False
+
+    def motion(self, a0: np.ndarray, a1: np.ndarray) -> bool:
+        i = self.index.get(tuple(a0.tolist()))
+        j = self.index.get(tuple(a1.tolist())) if i is not None else None
+        if j is not None and i * self.n + j in self.edges:
+            self.hits += 1
+            return True
+        return False
 
 
 def checked_planner_data(pd, si, chart: Chart, space, checker: Checker):
@@ -380,20 +480,23 @@ def checked_planner_data(pd, si, chart: Chart, space, checker: Checker):
         keep = np.array([checker.motion(V[i], V[j], False)[0] for i, j in E.tolist()], bool)
     for i in range(0, len(E) if checker.extra is None else 0, EDGE_TASK):
         seg = E[i:i + EDGE_TASK]
-        _WORK["checker"] = checker
-        keep[i:i + EDGE_TASK] = _check_edges((V[seg[:, 0]], V[seg[:, 1]]))[0]
+        keep[i:i + EDGE_TASK] = check_edges(checker, V[seg[:, 0]], V[seg[:, 1]])[0]
     # invalid vertices stay (isolated): the indices of the stored roadmap are kept
     return planner_data(si, chart, space, V, E[keep], W[keep])
 
 
 def read_for(roadmap: Roadmap, name: str, run):
     """The PlannerData ``name`` starts from in ``run``: as stored (LazyPRM checks it lazily),
-    or checked again now (PRM)."""
+    or checked again now (PRM); for the very problem it was built for, as stored with its
+    milestones and edges known valid to ``run``'s validators (module docstring)."""
     if name not in ROADMAP_PLANNERS:
         raise InvalidInputError(f"--planner: {name} cannot start from a roadmap; use "
                                 f"{' or '.join(ROADMAP_PLANNERS)}")
     pd = roadmap.read(run.si)
-    if name == "PRM":
+    if roadmap.same_obstacles and run.checker.extra is None:
+        V, E, _ = graph_of(pd, run.chart, weights=False)
+        run.validity.known = run.motion.known = Known(V, E)
+    elif name == "PRM":
         pd = checked_planner_data(pd, run.si, run.chart, run.space, run.checker)
     return pd
 

@@ -72,9 +72,14 @@ class StateValidity(ob.StateValidityChecker):
         super().__init__(si)
         self.checker = checker
         self.chart = chart
+        #: None, or the milestones known valid for this problem (``roadmap.Known``)
+        self.known = None
 
     def _is_valid(self, state) -> bool:
-        return bool(self.checker.check(self.chart.to_array(state)[None, :])[0])
+        a = self.chart.to_array(state)
+        if self.known is not None and self.known.state(a):
+            return True
+        return bool(self.checker.check(a[None, :])[0])
 
     def isValid(self, state):  # noqa: N802 - OMPL's name
         return _guarded(self.checker, self._is_valid, state)
@@ -99,11 +104,15 @@ class LocalMotion(ob.MotionValidator):
         self.strategy = strategy
         self.rod = rod
         self.chart = chart
+        #: None, or the edges known valid for this problem (``roadmap.Known``)
+        self.known = None
 
     def _check(self, s1, s2, last_valid) -> bool:
-        ok, last, t = self.strategy.check_motion(self.checker, self.rod,
-                                                 self.chart.to_array(s1),
-                                                 self.chart.to_array(s2), last_valid is not None)
+        a1, a2 = self.chart.to_array(s1), self.chart.to_array(s2)
+        if self.known is not None and self.known.motion(a1, a2):
+            return True
+        ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
+                                                 last_valid is not None)
         if not ok and last_valid is not None:
             if last_valid.first is not None:
                 self.chart.set_state(last_valid.first, last)
