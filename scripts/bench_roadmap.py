@@ -5,8 +5,12 @@ size, and the query time on the loaded roadmap (reading the file timed apart).
         --processes 2 --queries 10
 
 Queries are ``plan(problem, planner, roadmap=...)`` with seeds 0..Q-1 and no simplification;
-"query" is OMPL's solve time, "load" reading the PlannerData (and, for PRM, re-checking it).
-Each query reads the roadmap afresh; the baseline is the same planner and seeds without it.
+"query" is OMPL's solve time, "load" reading the PlannerData (and, for PRM on another
+problem, re-checking it). Each query reads the roadmap afresh. Two kinds of query: on the
+problem the roadmap was built for (its milestones and edges known valid), and on the same
+problem with a sphere far out of the rod's reach (another problem: every stored edge the
+planner uses is checked again, lazily); the baseline is the same planner and seeds without
+the roadmap.
 The build rates (milestones per second, edge points per second) are what scale to larger
 roadmaps.
 """
@@ -19,6 +23,7 @@ import tempfile
 
 import numpy as np
 
+from rodplan.collision import Obstacle
 from rodplan.planning import plan
 from rodplan.planning import roadmap as rm
 from rodplan.problem import load_problem
@@ -41,29 +46,39 @@ def main(argv=None) -> None:
         side = rm.load(out, problem).side
     else:
         side = rm.build(problem, out, args.milestones, args.neighbors, args.processes)
+    rate = side["milestones"] / side["sample_s"]
     print(f"build: {side['milestones']} milestones, {side['edges']} edges of "
           f"{side['candidate_edges']} tried, {side['points_checked']} edge points, "
-          f"{side['build_s']:.1f} s on {args.processes} processes (milestones "
-          f"{side['sample_s']:.1f} s = {side['milestones'] / side['sample_s']:.1f}/s, edges "
+          f"{side['build_s']:.1f} s on {side.get('where')}, {side.get('cpu_s', 0):.0f} CPU s "
+          f"(milestones "
+          f"{side['sample_s']:.1f} s = {rate:.1f}/s, edges "
           f"{side['edge_s']:.1f} s = {side['points_checked'] / side['edge_s']:.0f} points/s); "
           f"file {side['file_bytes']} bytes ({side['file_bytes'] / side['milestones']:.0f} per "
           f"milestone)")
-    t_q, t_l, ok = [], [], 0
-    for seed in range(args.queries):
-        roadmap = rm.load(out, problem)
-        r = plan(problem, planner=args.planner, roadmap=roadmap, seed=seed, simplify=False)
-        t_q.append(r.time_s)
-        t_l.append(r.load_s)
-        ok += r.exact
+    far = np.eye(4)
+    far[:3, 3] = 50.0 * problem.rod.length
+    other = problem.replace(obstacles=(*problem.obstacles, Obstacle.sphere(0.01, far)))
+    for what, prob in (("the problem it was built for", problem),
+                       ("a new obstacle out of reach", other)):
+        t_q, t_l, ok, n_checks = [], [], 0, []
+        for seed in range(args.queries):
+            roadmap = rm.load(out, prob)
+            r = plan(prob, planner=args.planner, roadmap=roadmap, seed=seed, simplify=False)
+            t_q.append(r.time_s)
+            t_l.append(r.load_s)
+            ok += r.exact
+            n_checks.append(r.checks)
+        print(f"queries on {what} ({args.planner}, {args.queries} seeds): {ok} solved; query "
+              f"median {1e3 * np.median(t_q):.0f} ms (max {1e3 * max(t_q):.0f} ms); load "
+              f"median {1e3 * np.median(t_l):.0f} ms; state checks median "
+              f"{np.median(n_checks):.0f}")
     t_b, ok_b = [], 0
     for seed in range(args.queries):  # the baseline, in the same run: no roadmap
         r = plan(problem, planner=args.planner, seed=seed, simplify=False)
         t_b.append(r.time_s)
         ok_b += r.exact
-    print(f"queries ({args.planner}, {args.queries} seeds): {ok} solved; query median "
-          f"{1e3 * np.median(t_q):.0f} ms (max {1e3 * max(t_q):.0f} ms); load median "
-          f"{1e3 * np.median(t_l):.0f} ms; without the roadmap {ok_b} solved, median "
-          f"{1e3 * np.median(t_b):.0f} ms (ratio {np.median(t_q) / np.median(t_b):.2f})")
+    print(f"without the roadmap ({args.planner}, {args.queries} seeds): {ok_b} solved, "
+          f"median {1e3 * np.median(t_b):.0f} ms")
     if args.out is None and not args.reuse:
         for name in (rm.FILE, rm.SIDECAR):
             os.unlink(os.path.join(out, name))

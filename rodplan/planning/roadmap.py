@@ -216,10 +216,23 @@ def check_edges(checker: Checker, A0: np.ndarray, A1: np.ndarray) -> tuple[np.nd
 
 
 # ---- building ----
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its children that have ended (the local workers,
+    once their pool is shut down; a cluster's workers are not counted)."""
+    import resource
+
+    t = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        r = resource.getrusage(who)
+        t += r.ru_utime + r.ru_stime
+    return t
+
+
 @dataclass
 class BuildResult:
     """What :func:`build` made: milestones (n, 6) chart points, edges (e, 2) indices (i < j),
-    weights (e,) lengths in y, figures."""
+    weights (e,) lengths in y, figures (``cpu_s``: :func:`_cpu_s` over the build, which does
+    not depend on the machine's load as the wall times do)."""
 
     milestones: np.ndarray
     edges: np.ndarray
@@ -232,6 +245,7 @@ class BuildResult:
     w: np.ndarray
     resolution: float
     where: str = "this process"
+    cpu_s: float = 0.0
 
 
 def build_graph(problem: Problem, milestones: int, neighbors: int, processes: int | None = 1,
@@ -258,7 +272,7 @@ def build_graph(problem: Problem, milestones: int, neighbors: int, processes: in
              "progress": progress is not None}
     params = {"hash": key_hash(key_of(problem, res, w), obstacles_of(problem)),
               "milestones": n, "seed": int(seed), "chunk": CHUNK}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_s()
     chunks = [(int(seed), c, min(CHUNK, n - c * CHUNK)) for c in range(math.ceil(n / CHUNK))]
     job = jobs.Job(MILESTONE_JOB, milestone_chunk, (problem,), chunks, params,
                    sizes=[c[2] for c in chunks], unit="milestone")
@@ -281,10 +295,11 @@ def build_graph(problem: Problem, milestones: int, neighbors: int, processes: in
              else np.zeros(0, bool))
     points = int(sum(r["points"] for r in res_edges))
     t2 = time.perf_counter()
+    cpu = _cpu_s() - c0
     E = E[valid]
     weights = np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1)
     return BuildResult(M, E, weights, len(valid), points, t1 - t0, t2 - t1, t2 - t0, w, res,
-                       done.where)
+                       done.where, cpu)
 
 
 def _space_information(problem: Problem, w: np.ndarray):
@@ -329,7 +344,7 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
             "points_checked": g.points_checked,
             "where": g.where,
             "seed": int(seed), "sample_s": round(g.sample_s, 3), "edge_s": round(g.edge_s, 3),
-            "build_s": round(g.build_s, 3)}
+            "build_s": round(g.build_s, 3), "cpu_s": round(g.cpu_s, 3)}
 
     def write_ompl(path):
         ob.PlannerDataStorage().store(pd, path)
@@ -421,9 +436,8 @@ def _close(a, b) -> bool:
     return a == b
 
 
-def graph_of(pd, chart: Chart, weights: bool = True):
-    """(vertices (n, 6) chart points, edges (e, 2) as stored, weights (e,) or None) of a
-    PlannerData."""
+def graph_of(pd, chart: Chart) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices (n, 6) chart points, edges (e, 2) as stored, weights (e,)) of a PlannerData."""
     from ._ompl import ou
 
     n = pd.numVertices()
@@ -434,25 +448,24 @@ def graph_of(pd, chart: Chart, weights: bool = True):
     for i in range(n):
         pd.getEdges(i, lst)
         for j in list(lst):
+            pd.getEdgeWeight(i, j, c)
             E.append((i, int(j)))
-            if weights:
-                pd.getEdgeWeight(i, j, c)
-                W.append(c.value())
-    return (V, np.array(E, dtype=np.int64).reshape(-1, 2),
-            np.array(W, float) if weights else None)
+            W.append(c.value())
+    return V, np.array(E, dtype=np.int64).reshape(-1, 2), np.array(W, float)
 
 
 class Known:
     """The milestones and edges of a roadmap built for this very problem (module docstring):
     :meth:`state` and :meth:`motion` say whether a chart point is a stored milestone and a
-    pair of them a stored edge, by the exact numbers OMPL hands back (the stored states, read
-    through the same Chart). ``hits`` counts the answers given without a check."""
+    pair of them a stored edge (of ``pd``, the PlannerData read), by the exact numbers OMPL
+    hands back (the stored states, read through the same Chart). ``hits`` counts the answers
+    given without a check."""
 
-    def __init__(self, V: np.ndarray, E: np.ndarray):
-        self.index = {v: i for i, v in enumerate(map(tuple, V.tolist()))}
-        n = len(V)
-        self.edges = set((E[:, 0] * n + E[:, 1]).tolist()) | set((E[:, 1] * n + E[:, 0]).tolist())
-        self.n = n
+    def __init__(self, pd, chart: Chart):
+        self.pd = pd
+        n = pd.numVertices()
+        self.index = {tuple(chart.to_array(pd.getVertex(i).getState()).tolist()): i
+                      for i in range(n)}
         self.hits = 0
 
     def state(self, a: np.ndarray) -> bool:
@@ -464,7 +477,7 @@ class Known:
     def motion(self, a0: np.ndarray, a1: np.ndarray) -> bool:
         i = self.index.get(tuple(a0.tolist()))
         j = self.index.get(tuple(a1.tolist())) if i is not None else None
-        if j is not None and i * self.n + j in self.edges:
+        if j is not None and (self.pd.edgeExists(i, j) or self.pd.edgeExists(j, i)):
             self.hits += 1
             return True
         return False
@@ -494,8 +507,7 @@ def read_for(roadmap: Roadmap, name: str, run):
                                 f"{' or '.join(ROADMAP_PLANNERS)}")
     pd = roadmap.read(run.si)
     if roadmap.same_obstacles and run.checker.extra is None:
-        V, E, _ = graph_of(pd, run.chart, weights=False)
-        run.validity.known = run.motion.known = Known(V, E)
+        run.validity.known = run.motion.known = Known(pd, run.chart)
     elif name == "PRM":
         pd = checked_planner_data(pd, run.si, run.chart, run.space, run.checker)
     return pd

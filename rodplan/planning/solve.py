@@ -124,7 +124,8 @@ class PlanResult:
             the time they took [s], motion checks.
         goal_distance: distance in the chart from the path's end to the goal.
         local_connection: 'A' or 'B' (paper section 5.5), the motion validator used.
-        load_s: seconds spent reading a stored roadmap (and re-checking it for PRM).
+        load_s: seconds spent loading a stored roadmap (reading it, re-checking it for PRM on
+            another problem, making the planner from it).
         joints: (k, nq) the arm's joints at each state (with a robot; else empty).
     """
 
@@ -196,8 +197,10 @@ class _Run:
         self.strategy = LOCAL_CONNECTIONS[problem.local_connection]
         self.motion = LocalMotion(self.si, self.checker, self.strategy, problem.rod, self.chart)
         self.samplers = []
-        #: the stored roadmap's PlannerData the planner starts from (plan(roadmap=...))
+        #: the stored roadmap's PlannerData, and the planner made from it when it was loaded
+        #: (plan(roadmap=...)); every leg is a query on that planner
         self.roadmap_data = None
+        self.roadmap_planner = None
         #: chart points of the current query (start, goal): the lazy planners' query bias
         self.query: list[np.ndarray] = []
         self._goals = []
@@ -285,10 +288,8 @@ class _Run:
             objective.setCostThreshold(ob.Cost(math.inf))
             pdef.setOptimizationObjective(objective)
         self.set_query(a0, a1)
-        if self.roadmap_data is not None:
-            from .roadmap import roadmap_planner
-
-            planner = roadmap_planner(planner_name, self.roadmap_data)
+        if self.roadmap_planner is not None:
+            planner = self.roadmap_planner
             set_params(planner, planner_name, dict(params))
         else:
             planner = make_planner(planner_name, self.si, params)
@@ -367,8 +368,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
             first exact solution instead of using the whole time limit to improve it.
         metric: the planner's metric, "stable" (moments weighted by the stable set's spread,
             :mod:`.metric`) or "chart" (the plain chart); outputs are in chart units either way.
-        roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it
-            (and, for PRM, checking it again) is timed apart, in ``load_s``.
+        roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it,
+            (for PRM on another problem) checking it again, and making the planner's graph
+            from it are timed apart, in ``load_s``.
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
@@ -390,11 +392,12 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
     load_s = 0.0
     if roadmap is not None:
-        from .roadmap import read_for
+        from .roadmap import read_for, roadmap_planner
 
         t0 = time.perf_counter()
         run.roadmap_data = read_for(roadmap, name, run)
         run.reraise()
+        run.roadmap_planner = roadmap_planner(name, run.roadmap_data)  # its graph: loading
         load_s = time.perf_counter() - t0
     result = PlanResult(solved=False, exact=False, status="", planner=name, seed=seed,
                         time_s=0.0, resolution=res, local_connection=problem.local_connection,
