@@ -145,7 +145,8 @@ def check_output_dir(out_dir, option: str = "--out") -> None:
         raise InvalidInputError(f"{option} {out_dir}: the directory is not writable")
 
 
-def _sha256(path: str) -> str:
+def file_sha256(path: str) -> str:
+    """The SHA-256 of a file's bytes, as hex."""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -169,7 +170,7 @@ def read_manifest(out_dir: str) -> dict[str, str]:
 def _written_by_rodplan(path: str, manifest: dict[str, str]) -> bool:
     name = os.path.basename(path)
     return (name in manifest and os.path.isfile(path) and not os.path.islink(path)
-            and _sha256(path) == manifest[name])
+            and file_sha256(path) == manifest[name])
 
 
 try:
@@ -233,7 +234,7 @@ def write_set(out_dir, writers: dict[str, Writer], drop: tuple[str, ...] = (),
         for name, write in writers.items():
             path = os.path.join(new, name)
             write(path)
-            manifest[name] = _sha256(path)
+            manifest[name] = file_sha256(path)
         old_manifest = read_manifest(real) if os.path.isdir(real) else {}
         later = _carry_over(real, new, set(writers), drop, old_manifest, manifest)
         with open(os.path.join(new, MANIFEST), "w", encoding="utf-8") as fh:

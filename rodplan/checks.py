@@ -124,6 +124,24 @@ def rtol(value, key: str, *, error: type[Exception] = InvalidInputError) -> floa
     return x
 
 
+def keys(value: dict, key: str, allowed, *, required=(), context: str = "",
+         error: type[Exception] = InvalidInputError) -> dict:
+    """Refuse a key of the mapping ``value`` (found at ``key``, "" for the top level) that is
+    not in ``allowed``, and a ``required`` one that is missing; ``context`` (such as " for a
+    planar rod") follows the reason. Returns ``value``."""
+    prefix = f"{key}." if key else ""
+    for k in value:
+        if k not in allowed:
+            where = f"{prefix}{k}" if isinstance(k, str) else key or "problem"
+            of = f" of {key}" if key else ""
+            raise error(f"{where}: unknown key {show(k)}{context}; valid keys{of}: "
+                        f"{', '.join(allowed)}")
+    for k in required:
+        if k not in value:
+            raise error(f"{prefix}{k}: missing (required{context})")
+    return value
+
+
 def no_via(problem, what: str, key: str = "via",
            error: type[Exception] = InvalidInputError) -> None:
     """Refuse a problem with via points for ``what`` (e.g. "benchmarks")."""

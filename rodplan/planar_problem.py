@@ -23,6 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import checks
 from .checks import show as _show
 from .collision.planar import PlanarCollision, planar_obstacles_from_spec
 from .collision.sampling import curvature_bound
@@ -170,18 +171,10 @@ def _point(value, key: str) -> np.ndarray:
 def planar_problem_from_dict(top: dict, base_dir: str | None = None, *,
                              check_states: bool = True) -> PlanarProblem:
     """A validated PlanarProblem from a problem file's mapping (module docstring)."""
-    for k in top:
-        if k not in _TOP_KEYS:
-            raise ProblemError(f"{k}: unknown key {k!r} for a planar rod; valid keys: "
-                               f"{', '.join(_TOP_KEYS)}")
-    for k in ("sampling", "start", "goal"):
-        if k not in top:
-            raise ProblemError(f"{k}: missing (required)")
+    checks.keys(top, "", _TOP_KEYS, required=("sampling", "start", "goal"),
+                context=" for a planar rod", error=ProblemError)
     rod_d = top["rod"]
-    for k in rod_d:
-        if k not in _ROD_KEYS:
-            raise ProblemError(f"rod.{k}: unknown key {k!r} for a planar rod; valid keys of "
-                               f"rod: {', '.join(_ROD_KEYS)}")
+    checks.keys(rod_d, "rod", _ROD_KEYS, context=" for a planar rod", error=ProblemError)
     if rod_d["planar"] is not True:
         raise _fail("rod.planar", "must be true (leave it out for a 3-D rod)", rod_d["planar"])
     for k in ("stiffness", "radius"):

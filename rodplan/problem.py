@@ -80,18 +80,8 @@ def _box_bound(value, key: str) -> float:
 def _mapping(value, key: str) -> dict:
     if not isinstance(value, dict):
         raise _fail(key, "must be a mapping", value)
-    prefix = f"{key}." if key else ""
-    for k in value:
-        if k not in _KEYS[key]:
-            where = f"{prefix}{k}" if isinstance(k, str) else key or "problem"
-            raise ProblemError(
-                f"{where}: unknown key {checks.show(k)}; valid keys{' of ' + key if key else ''}: "
-                f"{', '.join(_KEYS[key])}"
-            )
-    for k in _REQUIRED.get(key, ()):
-        if k not in value:
-            raise ProblemError(f"{prefix}{k}: missing (required)")
-    return value
+    return checks.keys(value, key, _KEYS[key], required=_REQUIRED.get(key, ()),
+                       error=ProblemError)
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import checks
 from .errors import InvalidInputError, ProblemError
 
 #: nodes along the centre line at which the strain limit is checked (at least)
@@ -97,8 +98,6 @@ def rod_from_spec(rod_d: dict, number, vector) -> tuple[np.ndarray, float, float
     radius = number(rod_d["radius"], "rod.radius", strict=False)
     length = number(rod_d.get("length", 1.0), "rod.length")
     if "stiffness" in rod_d:
-        from . import checks
-
         stiffness = checks.stiffness(rod_d["stiffness"], "rod.stiffness", error=ProblemError)
         return stiffness, radius, length, None
     mat = rod_d["material"]
@@ -106,13 +105,7 @@ def rod_from_spec(rod_d: dict, number, vector) -> tuple[np.ndarray, float, float
     if not isinstance(mat, dict):
         raise ProblemError(f"rod.material: must be a mapping with young_modulus and "
                            f"shear_modulus, got {mat!r}")
-    for k in mat:
-        if k not in keys:
-            raise ProblemError(f"rod.material.{k}: unknown key {k!r}; valid keys of "
-                               f"rod.material: {', '.join(keys)}")
-    for k in keys[:2]:
-        if k not in mat:
-            raise ProblemError(f"rod.material.{k}: missing (required)")
+    checks.keys(mat, "rod.material", keys, required=keys[:2], error=ProblemError)
     E = number(_float(mat["young_modulus"]), "rod.material.young_modulus")
     G = number(_float(mat["shear_modulus"]), "rod.material.shear_modulus")
     if radius <= 0:
@@ -226,10 +219,7 @@ def parse_point(value, key: str, vector, base_dir: str | None = None) -> PointSp
         raise ProblemError(f"{key}: must be six numbers or a mapping with one of gripper, "
                            f"wrench or shape, got {_short(value)}")
     form = forms[0]
-    for k in value:
-        if k not in allowed[form]:
-            raise ProblemError(f"{key}.{k}: unknown key {k!r}; valid keys of {key}: "
-                               f"{', '.join(allowed[form])}")
+    checks.keys(value, key, allowed[form], error=ProblemError)
     spec = value[form]
     where = f"{key}.{form}"
     if not isinstance(spec, dict):
@@ -237,10 +227,7 @@ def parse_point(value, key: str, vector, base_dir: str | None = None) -> PointSp
     if form == "shape":
         return _shape_spec(spec, key, where, base_dir)
     if form == "gripper":
-        for k in spec:
-            if k not in ("position", "quaternion"):
-                raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
-                                   "position, quaternion")
+        checks.keys(spec, where, ("position", "quaternion"), error=ProblemError)
         pose = pose_from_spec(spec, where)
         choice = value.get("equilibrium", "any")
         ok = choice in POSE_CHOICES if isinstance(choice, str) else (
@@ -253,13 +240,8 @@ def parse_point(value, key: str, vector, base_dir: str | None = None) -> PointSp
                                f"start (several equilibria share it): give lowest_energy or an "
                                f"index, got {choice!r}")
         return PointSpec(key, "gripper", pose, choice)
-    for k in spec:
-        if k not in ("torque", "force", "sensor_pose"):
-            raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
-                               "torque, force, sensor_pose")
-    for k in ("torque", "force"):
-        if k not in spec:
-            raise ProblemError(f"{where}.{k}: missing (required)")
+    checks.keys(spec, where, ("torque", "force", "sensor_pose"), required=("torque", "force"),
+                error=ProblemError)
     m_s = vector(spec["torque"], f"{where}.torque", 3)
     f_s = vector(spec["force"], f"{where}.force", 3)
     sensor = None
@@ -276,10 +258,7 @@ def _shape_spec(spec: dict, key: str, where: str, base_dir: str | None) -> Point
     """shape: {points: [[x, y, z], ...]} or {file: points.csv}, optional max_rms."""
     import os
 
-    for k in spec:
-        if k not in ("points", "file", "max_rms"):
-            raise ProblemError(f"{where}.{k}: unknown key {k!r}; valid keys of {where}: "
-                               "points, file, max_rms")
+    checks.keys(spec, where, ("points", "file", "max_rms"), error=ProblemError)
     if ("points" in spec) == ("file" in spec):
         raise ProblemError(f"{where}.points: give either points or file")
     if "file" in spec:

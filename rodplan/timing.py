@@ -84,18 +84,12 @@ class Execution:
         """From the problem file's ``execution`` mapping (ProblemError naming the key)."""
         if not isinstance(spec, dict):
             raise ProblemError(f"execution: must be a mapping, got {spec!r}")
-        for k in spec:
-            if k not in EXECUTION_KEYS:
-                raise ProblemError(f"execution.{k}: unknown key {k!r}; valid keys of "
-                                   f"execution: {', '.join(EXECUTION_KEYS)}")
         from . import checks
 
-        vals = []
-        for k in EXECUTION_KEYS:
-            if k not in spec:
-                raise ProblemError(f"execution.{k}: missing (required)")
-            vals.append(checks.number(spec[k], f"execution.{k}", error=ProblemError))
-        return cls(*vals)
+        checks.keys(spec, "execution", EXECUTION_KEYS, required=EXECUTION_KEYS,
+                    error=ProblemError)
+        return cls(*(checks.number(spec[k], f"execution.{k}", error=ProblemError)
+                     for k in EXECUTION_KEYS))
 
 
 def _directions(n: int = POLYTOPE_DIRECTIONS) -> tuple[np.ndarray, float]:

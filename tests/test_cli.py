@@ -65,8 +65,9 @@ def _independently_valid(problem, a) -> bool:
                for ob in problem.obstacles)
 
 
-@pytest.mark.parametrize("config, planner", [("figure1", "PRM"), ("far", "LazyPRM"),
-                                             ("obstacles", "PRM")])
+@pytest.mark.parametrize("config, planner", [
+    ("figure1", "PRM"), ("far", "LazyPRM"),
+    pytest.param("obstacles", "PRM", marks=pytest.mark.slow)])
 def test_plan_end_to_end(tmp_path, config, planner):
     path = os.path.join(CONFIGS, f"{config}.yaml")
     out = tmp_path / "out"

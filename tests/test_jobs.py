@@ -127,6 +127,7 @@ def long_here():
     return run_connection(LONG, SEED, radius=0.0, processes=1, progress=False)
 
 
+@pytest.mark.slow
 def test_local_dask_cluster_gives_the_rows_of_this_process(long_here):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -159,6 +160,7 @@ def wait_for_chunks(proc, out, count, timeout=300):
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_sigint_mid_run_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path,
                                                                           long_here):
     args = ("experiment", "connection", "--pairs", LONG, "--seed", SEED, "--radius", 0,

@@ -121,9 +121,10 @@ SIGNAL_AT = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("sig, moment", [("SIGTERM", "after-first-file"),
-                                         ("SIGTERM", "in-swap"),
-                                         ("SIGINT", "after-first-file")])
+@pytest.mark.parametrize("sig, moment", [
+    pytest.param("SIGTERM", "after-first-file", marks=pytest.mark.slow),
+    ("SIGTERM", "in-swap"),
+    pytest.param("SIGINT", "after-first-file", marks=pytest.mark.slow)])
 def test_signal_while_writing_leaves_one_whole_set(tmp_path, old_set, sig, moment):
     """Before the fix a signal after the first rename left the new path.csv beside the old
     gripper.tum, shapes.npz and summary.json (6/6 SIGINT, 7/8 SIGTERM trials), and SIGTERM left

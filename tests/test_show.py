@@ -27,6 +27,12 @@ def planned(request, tmp_path_factory):
     return request.param, str(out)
 
 
+#: Tests of ``rodplan show``'s own options and errors, which do not depend on what was planned:
+#: on the obstacles plan too only with the slow tests.
+FIGURE1_ONLY = pytest.mark.parametrize(
+    "planned", ["figure1", pytest.param("obstacles", marks=pytest.mark.slow)], indirect=True)
+
+
 def _rgb(path):
     return np.asarray(Image.open(path).convert("RGB")).astype(int)
 
@@ -73,6 +79,7 @@ def test_obstacles_are_drawn(planned, tmp_path):
         assert with_obstacles == without
 
 
+@FIGURE1_ONLY
 def test_show_writes_storyboard_chart_and_gif(planned, tmp_path):
     name, out = planned
     gif = tmp_path / "anim.gif"
@@ -90,12 +97,11 @@ def test_show_writes_storyboard_chart_and_gif(planned, tmp_path):
     assert _rod_pixels(frame).sum() > 100
 
 
+@FIGURE1_ONLY
 def test_gif_without_a_file_name_goes_to_the_out_dir(planned, tmp_path, capsys):
     from rodplan.cli import main
 
     name, out = planned
-    if name != "figure1":
-        pytest.skip("one plan is enough")
     d = tmp_path / "o"
     shutil.copytree(out, d)
     assert main(["show", str(d), "--gif", "--frames", "1"]) == 2
@@ -114,8 +120,13 @@ def test_positions_in_shapes_match_the_gripper(planned):
     assert np.allclose(o.positions[:, 0, :], o.base_pose[:3, 3], atol=1e-9)
 
 
+@FIGURE1_ONLY
 @pytest.mark.parametrize("damage", ["missing_dir", "no_shapes", "truncated_path", "bad_json"])
-def test_bad_out_dir_is_one_line_error(planned, tmp_path, damage):
+def test_bad_out_dir_is_one_line_error(planned, tmp_path, damage, capsys):
+    """In this process (the exit status and stderr are cli.main's; a fresh process is tested
+    by test_mp4_without_ffmpeg_or_bad_suffix_is_an_error)."""
+    from rodplan.cli import main
+
     _, out = planned
     d = tmp_path / "o"
     if damage != "missing_dir":
@@ -127,12 +138,12 @@ def test_bad_out_dir_is_one_line_error(planned, tmp_path, damage):
         (d / "path.csv").write_text("\n".join(lines[: len(lines) // 2]) + "\n")
     elif damage == "bad_json":
         (d / "summary.json").write_text("{ half")
-    r = _rodplan("show", str(d))
-    assert r.returncode == 2
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("rodplan: ") and "Traceback" not in r.stderr
+    assert main(["show", str(d)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rodplan: ")
 
 
+@FIGURE1_ONLY
 def test_mp4_without_ffmpeg_or_bad_suffix_is_an_error(planned, tmp_path):
     _, out = planned
     r = _rodplan("show", out, "--png", str(tmp_path / "s.png"), "--gif", str(tmp_path / "a.avi"))

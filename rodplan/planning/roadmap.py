@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..atomic import file_sha256
 from ..errors import InvalidInputError
 from ..problem import Problem
 from ._ompl import ob, og
@@ -107,14 +108,6 @@ def key_hash(key: dict, obstacles: dict) -> str:
     """SHA-256 of the roadmap's key and obstacles (canonical JSON)."""
     text = json.dumps({"key": key, "obstacles": obstacles}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _file_sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 # ---- worker processes (fork: they inherit _WORK) ----
@@ -267,7 +260,7 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
 
     def write_ompl(path):
         ob.PlannerDataStorage().store(pd, path)
-        side["file_sha256"] = _file_sha256(path)
+        side["file_sha256"] = file_sha256(path)
         side["file_bytes"] = os.path.getsize(path)
 
     def write_json(path):
@@ -324,7 +317,7 @@ def load(path: str, problem: Problem, resolution: float | None = None) -> Roadma
         raise InvalidInputError(f"{where}: {SIDECAR} lacks {', '.join(missing)}")
     if side["format"] != FORMAT:
         raise InvalidInputError(f"{where}: format {side['format']!r}, expected {FORMAT}")
-    if _file_sha256(file_path) != side["file_sha256"]:
+    if file_sha256(file_path) != side["file_sha256"]:
         raise InvalidInputError(f"{where}: {FILE} does not match its sidecar (SHA-256 differs: "
                                 "corrupt or from another build)")
     res = default_resolution(problem.rod) if resolution is None else float(resolution)

@@ -35,6 +35,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import checks
 from ..errors import ProblemError
 
 #: the models by name: (path inside example-robot-data's share folder, default tool link)
@@ -152,10 +153,7 @@ class Arm:
 
         if not isinstance(spec, dict):
             raise ProblemError(f"robot: must be a mapping, got {spec!r}")
-        for k in spec:
-            if k not in ROBOT_KEYS:
-                raise ProblemError(f"robot.{k}: unknown key {k!r}; valid keys of robot: "
-                                   f"{', '.join(ROBOT_KEYS)}")
+        checks.keys(spec, "robot", ROBOT_KEYS, error=ProblemError)
         if ("model" in spec) == ("urdf" in spec):
             given = sorted(k for k in spec if k in ("model", "urdf"))
             raise ProblemError("robot: give exactly one of robot.model (ur5, panda) and "
