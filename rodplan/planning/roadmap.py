@@ -65,6 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import jobs
+from ..atomic import file_sha256
 from ..collision.sampling import curvature_bound
 from ..errors import InvalidInputError
 from ..problem import Problem
@@ -139,14 +140,6 @@ def key_hash(key: dict, obstacles: dict) -> str:
     """SHA-256 of the roadmap's key and obstacles (canonical JSON)."""
     text = json.dumps({"key": key, "obstacles": obstacles}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _file_sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 # ---- the build's chunks (rodplan.jobs: this process, local processes or a Dask cluster) ----
@@ -348,7 +341,7 @@ def build(problem: Problem, out_dir: str, milestones: int = DEFAULT_MILESTONES,
 
     def write_ompl(path):
         ob.PlannerDataStorage().store(pd, path)
-        side["file_sha256"] = _file_sha256(path)
+        side["file_sha256"] = file_sha256(path)
         side["file_bytes"] = os.path.getsize(path)
 
     def write_json(path):
@@ -408,7 +401,7 @@ def load(path: str, problem: Problem, resolution: float | None = None) -> Roadma
         raise InvalidInputError(f"{where}: {SIDECAR} lacks {', '.join(missing)}")
     if side["format"] != FORMAT:
         raise InvalidInputError(f"{where}: format {side['format']!r}, expected {FORMAT}")
-    if _file_sha256(file_path) != side["file_sha256"]:
+    if file_sha256(file_path) != side["file_sha256"]:
         raise InvalidInputError(f"{where}: {FILE} does not match its sidecar (SHA-256 differs: "
                                 "corrupt or from another build)")
     res = default_resolution(problem.rod) if resolution is None else float(resolution)
