@@ -324,3 +324,43 @@ def test_build_on_a_local_dask_cluster_is_the_build_here(tmp_path, monkeypatch):
     assert {tuple(sorted(e)) for e in E.tolist()} == set(map(tuple, here.edges.tolist()))
     assert sorted(os.listdir(tmp_path / "rm")) == [".rodplan.json", "roadmap.json",
                                                   "roadmap.ompl"]
+
+
+@pytest.mark.slow
+def test_interrupted_build_leaves_no_roadmap_and_resumes_to_the_same(tmp_path, monkeypatch):
+    """A build interrupted in its edge step leaves no roadmap files, only its finished chunks;
+    ``resume=True`` computes only the missing chunks (no milestone chunk again) and writes the
+    roadmap of an uninterrupted build."""
+    from rodplan import jobs
+    from rodplan.planning import roadmap as rm
+    from rodplan.problem import problem_from_dict
+
+    monkeypatch.setattr(rm, "CHUNK", 16)
+    monkeypatch.setattr(rm, "EDGE_TASK", 40)
+    problem = problem_from_dict(_free_problem())
+    whole = rm.build(problem, str(tmp_path / "whole"), 48, 4, processes=1, seed=2)
+    calls = {"m": 0, "e": 0}
+    real_m, real_e = rm.milestone_chunk, rm.edge_chunk
+
+    def milestones(shared, chunk):
+        calls["m"] += 1
+        return real_m(shared, chunk)
+
+    def edges(shared, chunk):
+        calls["e"] += 1
+        if calls["e"] == 3:
+            raise KeyboardInterrupt
+        return real_e(shared, chunk)
+
+    monkeypatch.setattr(rm, "milestone_chunk", milestones)
+    monkeypatch.setattr(rm, "edge_chunk", edges)
+    out = tmp_path / "cut"
+    with pytest.raises(jobs.Interrupted, match="--resume"):
+        rm.build(problem, str(out), 48, 4, processes=1, seed=2)
+    assert not os.path.exists(out / "roadmap.ompl") and not os.path.exists(out / "roadmap.json")
+    assert calls == {"m": 3, "e": 3}
+    monkeypatch.setattr(rm, "edge_chunk", real_e)
+    side = rm.build(problem, str(out), 48, 4, processes=1, seed=2, resume=True)
+    assert calls["m"] == 3  # the milestones came from their chunk files
+    assert side["file_sha256"] == whole["file_sha256"] and side["edges"] == whole["edges"]
+    assert sorted(os.listdir(out)) == [".rodplan.json", "roadmap.json", "roadmap.ompl"]
