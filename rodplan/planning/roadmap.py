@@ -115,7 +115,9 @@ def key_of(problem: Problem, resolution: float, w: np.ndarray) -> dict:
     weight = float(getattr(rod, "weight", 0.0) or 0.0)
     if weight != 0.0:  # a heavy rod's mechanics depend on its weight and gravity's direction
         of_rod["weight"] = weight
-        of_rod["gravity"] = np.asarray(rod.gravity, float).round(12).tolist()
+        gravity = getattr(rod, "gravity", None)
+        if gravity is not None:
+            of_rod["gravity"] = np.asarray(gravity, float).round(12).tolist()
     return {
         "rod": of_rod,
         "sampling": {"moment_max": float(problem.moment_max),
