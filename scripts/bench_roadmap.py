@@ -18,7 +18,7 @@ roadmaps.
 from __future__ import annotations
 
 import argparse
-import os
+import shutil
 import tempfile
 
 import numpy as np
@@ -80,9 +80,7 @@ def main(argv=None) -> None:
     print(f"without the roadmap ({args.planner}, {args.queries} seeds): {ok_b} solved, "
           f"median {1e3 * np.median(t_b):.0f} ms")
     if args.out is None and not args.reuse:
-        for name in (rm.FILE, rm.SIDECAR):
-            os.unlink(os.path.join(out, name))
-        os.rmdir(out)
+        shutil.rmtree(out)  # the temporary roadmap (its files and write_set's manifest)
 
 
 if __name__ == "__main__":
