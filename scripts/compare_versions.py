@@ -12,6 +12,8 @@ first on ``sys.path``, so the two versions never share a module. Each run dumps:
   J(1)), and on a subset ``Rod.tip``, ``Rod.equilibrium`` (tip, J(1), frames, strains,
   energy, conjugate points), ``experiments.strains``, ``experiments.centre_lines``,
   ``connect.TipMap`` and ``connect.b_connect``;
+* the same for planar rods (``PLANAR_RODS``): ``PlanarRod.stability``, ``shapes``, ``tip``,
+  ``tip_jacobian`` and ``equilibrium`` (the planar kernel);
 * ``rodplan plan configs/X.yaml --seed S`` for every config: path.csv and gripper.tum byte by
   byte, the arrays of shapes.npz, summary.json without its timings and work counts
   (``TIMING_KEYS``) and the problem file's absolute path.
@@ -52,6 +54,8 @@ RODS = (((1.0, 1.0, 1.0), 1.0), ((2.0, 1.0, 1.0), 1.0), ((1.0, 0.5, 2.0), 0.7),
 TIMING_KEYS = ("time_s", "simplify_s", "output_s", "check_s", "checks_per_second",
                "state_checks_per_s", "state_checks", "motion_checks")
 PATH_KEYS = ("file_abs",)
+#: (stiffness, length) of the planar rods compared
+PLANAR_RODS = ((1.0, 1.0), (2.5, 0.8))
 
 
 def _points(rng, k, rod_length, stiffness):
@@ -108,7 +112,38 @@ def dump(out: str, k: int, seed: int) -> None:
             q = p + f"b{i}/"
             res[q + "ok"] = np.array(bc.connected)
             res[q + "s"], res[q + "alpha"], res[q + "beta"] = bc.s, bc.alpha, bc.beta
+    _dump_planar(res, k, seed)
     np.savez(out, **res)
+
+
+def _dump_planar(res: dict, k: int, seed: int) -> None:
+    """The planar rod (paper section 3) on its chart points: verdicts, first conjugate points,
+    shapes (tips, centre lines), tips and d tip / d a, and whole equilibria on a subset."""
+    from rodplan.mechanics.planar import PlanarRod
+
+    for r, (c, L) in enumerate(PLANAR_RODS):
+        rod = PlanarRod(c, radius=0.0, length=L)
+        rng = np.random.default_rng([seed, 100 + r])
+        big = np.array([2 * np.pi * c / L, 100.0 * c / L**2, 100.0 * c / L**2])
+        small = np.array([np.pi * c / L, 10.0 * c / L**2, 10.0 * c / L**2])
+        A = np.vstack([rng.uniform(-big, big, (k, 3)), rng.uniform(-small, small, (k // 4, 3))])
+        p = f"planar{r}/"
+        st, sf = rod.stability(A)
+        res[p + "stability"], res[p + "s_first"] = st, sf
+        s1, s2, tips, pos = rod.shapes(A, 17)
+        res[p + "shapes/stable"], res[p + "shapes/s_first"] = s1, s2
+        res[p + "shapes/tips"], res[p + "shapes/pos"] = tips, pos
+        S = np.vstack([A[st][:100], A[:100]])
+        res[p + "tip"] = rod.tip(S)
+        res[p + "tj/tips"], res[p + "tj/J"] = rod.tip_jacobian(S)
+        for i, a in enumerate(S[:40]):
+            e = rod.equilibrium(a, n=33)
+            q = p + f"eq{i}/"
+            res[q + "stable"] = np.array(e.stable)
+            res[q + "tip"], res[q + "J"] = e.tip, e.jacobian
+            res[q + "positions"], res[q + "angles"], res[q + "mu"] = e.positions, e.angles, e.mu
+            res[q + "energy"] = np.array(e.energy)
+            res[q + "conj"] = np.array(e.conjugate_points, dtype=float)
 
 
 def _export(rev: str, where: str) -> str:
@@ -242,7 +277,9 @@ def main(argv=None) -> int:
             json.dump(runs[-1], f)
     diffs = compare(*runs)
     n_pts = len(RODS) * (args.points + args.points // 4)
-    print(f"{n_pts} sampled points over {len(RODS)} rods")
+    n_planar = len(PLANAR_RODS) * (args.points + args.points // 4)
+    print(f"{n_pts} sampled points over {len(RODS)} rods, {n_planar} over {len(PLANAR_RODS)} "
+          "planar rods")
     for d in diffs:
         print("DIFF", d)
     print("identical" if not diffs else f"{len(diffs)} differences")
