@@ -124,6 +124,27 @@ def rtol(value, key: str, *, error: type[Exception] = InvalidInputError) -> floa
     return x
 
 
+def chart_points(a, dim: int, name: str = "a", coords: str = "") -> tuple[np.ndarray, bool]:
+    """(dim,) or (k, dim) array-like of chart points -> ((k, dim) C-contiguous float array,
+    was_single); refuses what is not numbers, another shape (``coords`` names the columns in
+    the message) or a non-finite entry (named with its index). The 3-D and the planar rod's
+    check (``Rod``, ``PlanarRod``)."""
+    try:
+        arr = np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"`{name}` must be an array of {dim} numbers, got {a!r}") from None
+    single = arr.ndim == 1
+    if single:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != dim:
+        raise InvalidInputError(f"`{name}` must have shape ({dim},) or (k, {dim}){coords}, got "
+                                f"shape {np.shape(a)}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise InvalidInputError(f"`{name}` must be finite, found {arr[tuple(bad)]} at {tuple(bad)}")
+    return np.ascontiguousarray(arr), single
+
+
 def no_via(problem, what: str, key: str = "via",
            error: type[Exception] = InvalidInputError) -> None:
     """Refuse a problem with via points for ``what`` (e.g. "benchmarks")."""

@@ -42,7 +42,35 @@ class FreeConfResult:
     reason: str
 
 
-class FreeConf:
+def collision_result(collision, pos: np.ndarray, tip: np.ndarray) -> FreeConfResult:
+    """FREECONF's last test for one stable point with centre line ``pos`` and tip ``tip``: the
+    collision checker's reason, or valid (no checker: valid)."""
+    if collision is not None:
+        why = collision.explain(pos)
+        if why is not None:
+            return FreeConfResult(False, tip, why)
+    return FreeConfResult(True, tip, "valid")
+
+
+def without_collisions(collision, ok: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """ok with the rows whose centre line ``pos`` collides turned False (in place; the checker
+    runs on the rows still ok only; no checker: ok unchanged). FREECONF's last test, for the
+    3-D and the planar rod."""
+    if collision is not None and ok.any():
+        idx = np.flatnonzero(ok)
+        ok[idx] = ~collision.collides_batch(pos[idx])
+    return ok
+
+
+class ValidityTest:
+    """What FREECONF's classes share: ``is_valid(a)`` from ``check_batch``."""
+
+    def is_valid(self, a) -> bool:
+        ok, _ = self.check_batch(np.asarray(a, dtype=float)[None, :])
+        return bool(ok[0])
+
+
+class FreeConf(ValidityTest):
     """The validity test of a chart point, with the rod's collision geometry.
 
     Args:
@@ -107,11 +135,7 @@ class FreeConf:
             why = self.strain.explain(A[0], pos[0], self.rod.length)
             if why is not None:
                 return FreeConfResult(False, tips[0], why)
-        if self.collision is not None:
-            why = self.collision.explain(pos[0])
-            if why is not None:
-                return FreeConfResult(False, tips[0], why)
-        return FreeConfResult(True, tips[0], "valid")
+        return collision_result(self.collision, pos[0], tips[0])
 
     def check_batch(self, A, screen: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Valid flags (k,) and tips (k, 4, 4) (zeros where unstable) for (k, 6) points.
@@ -125,14 +149,7 @@ class FreeConf:
         if self.strain is not None and ok.any():
             idx = np.flatnonzero(ok)
             ok[idx] = ~self.strain.exceeds(A[idx], pos[idx])
-        if self.collision is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            ok[idx] = ~self.collision.collides_batch(pos[idx])
-        return ok, tips
-
-    def is_valid(self, a) -> bool:
-        ok, _ = self.check_batch(np.asarray(a, dtype=float)[None, :])
-        return bool(ok[0])
+        return without_collisions(self.collision, ok, pos), tips
 
     def clearance(self, a):
         """The rod's clearance at a stable chart point (``rodplan.collision.Clearance``: to the

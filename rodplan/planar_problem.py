@@ -27,7 +27,7 @@ from .checks import show as _show
 from .collision.planar import PlanarCollision, planar_obstacles_from_spec
 from .collision.sampling import curvature_bound
 from .errors import InvalidInputError, ProblemError
-from .freeconf import FreeConfResult
+from .freeconf import FreeConfResult, ValidityTest, collision_result, without_collisions
 from .mechanics.planar import PlanarRod, as_planar_points
 from .mechanics.rod import CHART_TOL
 from .problem import Problem, _fail, _number, _vector, problem_from_dict, validate
@@ -51,7 +51,7 @@ def embed(A: np.ndarray) -> np.ndarray:
     return out
 
 
-class PlanarFreeConf:
+class PlanarFreeConf(ValidityTest):
     """FREECONF of the planar rod: in the chart (not straight), stable (no conjugate point of
     the planar Jacobi system), free of self-collision and 2-D obstacles. The same interface
     and reasons as :class:`rodplan.freeconf.FreeConf`."""
@@ -91,23 +91,12 @@ class PlanarFreeConf:
             t = s_first[0] / self.rod.length
             return FreeConfResult(False, None, f"unstable at t = {t:.4g} (conjugate point of "
                                   "the planar Jacobi system)")
-        if self.collision is not None:
-            why = self.collision.explain(pos[0])
-            if why is not None:
-                return FreeConfResult(False, tips[0], why)
-        return FreeConfResult(True, tips[0], "valid")
+        return collision_result(self.collision, pos[0], tips[0])
 
     def check_batch(self, A, screen: bool = True) -> tuple[np.ndarray, np.ndarray]:
         A, _ = as_planar_points(A)
         ok, _, tips, pos = self._shape(A)
-        if self.collision is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            ok[idx] = ~self.collision.collides_batch(pos[idx])
-        return ok, tips
-
-    def is_valid(self, a) -> bool:
-        ok, _ = self.check_batch(np.asarray(a, dtype=float)[None, :])
-        return bool(ok[0])
+        return without_collisions(self.collision, ok, pos), tips
 
     def clearance(self, a):
         A, _ = as_planar_points(a)

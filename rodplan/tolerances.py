@@ -34,9 +34,13 @@ VERDICT_RTOL = 1e-4
 RECHECK_RTOL = 1e-6
 
 
+#: atol / rtol of a verdict (module docstring); the kernel's screening pass uses it too
+VERDICT_ATOL_RATIO = 1e-3
+
+
 def verdict_atol(rtol: float) -> float:
     """Absolute tolerance of a verdict integrated at ``rtol`` (module docstring)."""
-    return rtol * 1e-3
+    return rtol * VERDICT_ATOL_RATIO
 
 
 #: the absolute tolerance of the verdict at VERDICT_RTOL (``Rod.is_stable``)

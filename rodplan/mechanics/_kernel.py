@@ -14,7 +14,7 @@ State vector ``y`` (length ``NY = 90``)::
     y[78:87]  R  (3x3, row-major)                  rotation of q(t), eq. (25)
     y[87:90]  p  (3,)                              position of q(t), eq. (25)
 
-The pose block is integrated only when asked (``with_pose``); the verdict does not need it.
+The pose block is integrated only when asked (``OPT_POSE``); the verdict does not need it.
 
 Integrator: Dormand-Prince 5(4) with its 4th-order dense output (the tableau of
 ``scipy.integrate.RK45``), error control on the whole state, written out for numba.
@@ -66,7 +66,8 @@ with their multiplicity, not by the sign of det J alone:
   positive definite (a Cholesky test) and pole-free, no conjugate point is possible (M_PD).
   Counting starts only at the first pole, long after round-off in the tiny entries of J has
   stopped mattering.
-* Screening. A verdict runs in two passes (``verdict``): first a loose pass (OPT_SCREEN_ONLY,
+* Screening. A verdict runs in two passes (``verdict_two_pass``, the one place of this
+  policy): first a loose pass (OPT_SCREEN_ONLY,
   tolerance ``screen_rtol``, no pose) that, past the first pole, follows only the sign of
   det J (M_SCREEN), compared only at points where J is well conditioned (pivot ratio
   >= SCREEN_COND_MIN). A sign change between two such points proves a conjugate point and ends
@@ -85,14 +86,20 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..tolerances import VERDICT_ATOL_RATIO
+
 NY = 90
 NV = 78  # mu, M and J: all that the verdict needs
 I_MU, I_M, I_J, I_R, I_P = 0, 6, 42, 78, 87
 
-# Status codes returned by the kernel.
+# Status codes, the kernel's only encoding of a verdict (integrate, the batches, the planar
+# kernel): UNSTABLE also outside the chart (not integrated); NOT_FINITE only from
+# is_stable_one (a non-finite input). The batches that return "the row at fault" return -1
+# if there is none.
 STABLE = 0
 UNSTABLE = 1
 FAILED = 2
+NOT_FINITE = 3
 
 # Kernel options (bit flags).
 OPT_POSE = 1  # integrate q(t) as well
@@ -108,7 +115,7 @@ M_PD = 1  # W_0 positive definite, det P of one sign: no conjugate point possibl
 M_SCREEN = 2  # det J's sign only; early exit on a change; else redo from the checkpoint
 M_COUNT = 3  # the full count with multiplicity
 
-# Normalised det(P - r J) below this is singular to working precision (positive-definite mode).
+# Normalised det P below this is singular to working precision (positive-definite mode).
 PROXY_MIN = 1e-12
 # While counting, a step is retried smaller if the plane of the orthonormal frame (J; P) turns
 # by more than this in it (_plane_turn, a bound on the sines of its principal angles): it
@@ -131,10 +138,10 @@ ANGLE_SAFETY = 1.25
 SCREEN_COND_MIN = 1e-2
 # Renormalise the columns of (M; J) when one grows past this (see _renormalize).
 RENORM_MAX = 1e3
-# References r of R = r I for the shear of the momentum: P - r J.
 
-# Dormand-Prince 5(4) (as scipy.integrate.RK45).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+# Dormand-Prince 5(4) (as scipy.integrate.RK45), the one tableau of both kernels: stages _A,
+# weights _B, error weights _E, dense output _P (the nodes c are not needed: the equations
+# are autonomous).
 _A = np.array(
     [
         [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -254,23 +261,36 @@ def initial_state(a, n, y):
 
 
 @_jit
+def _partial_pivot(A, k, n, ncols):
+    """Partial pivoting at column k of the n-row A: the row of A[k:n, k] largest in absolute
+    value swapped into row k (columns 0..ncols-1). Returns -1 if that column is zero (A is
+    singular), 1 if rows were swapped (the determinant changes sign), else 0."""
+    p = k
+    big = abs(A[k, k])
+    for i in range(k + 1, n):
+        if abs(A[i, k]) > big:
+            big = abs(A[i, k])
+            p = i
+    if big == 0.0:
+        return -1
+    if p == k:
+        return 0
+    for j in range(ncols):
+        tmp = A[k, j]
+        A[k, j] = A[p, j]
+        A[p, j] = tmp
+    return 1
+
+
+@_jit
 def _lu_det(A, n):
     """Determinant of the n x n matrix A (overwritten), Gaussian elimination, partial pivoting."""
     det = 1.0
     for k in range(n):
-        p = k
-        big = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > big:
-                big = abs(A[i, k])
-                p = i
-        if big == 0.0:
+        sw = _partial_pivot(A, k, n, n)
+        if sw < 0:
             return 0.0
-        if p != k:
-            for j in range(n):
-                tmp = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = tmp
+        if sw > 0:
             det = -det
         piv = A[k, k]
         det *= piv
@@ -481,30 +501,29 @@ def _col_norms(Jm, Pm):
 
 
 @_jit
-def _proxy_signed(Jm, Pm, r, vol, W):
-    """det(P - r J) / (vol (1 + r^2)^3), vol the product of the frame's column norms.
+def _proxy_signed(Pm, vol, W):
+    """det P / vol, vol the product of the frame's column norms.
 
-    Zero means P - r J is singular (to working precision); the sign is what the bookkeeping
-    uses: a single pole of W_r flips it.
+    Zero means P is singular (to working precision); the sign is what the bookkeeping uses: a
+    single pole of W_0 = J P^-1 flips it.
     """
     for i in range(6):
         for j in range(6):
-            W[i, j] = Pm[i, j] - r * Jm[i, j]
+            W[i, j] = Pm[i, j]
     d = _lu_det(W, 6)
     if vol <= 0.0 or not np.isfinite(vol):
         return 0.0
-    c = 1.0 + r * r
-    return d / (vol * c * c * c)
+    return d / vol
 
 
 @_jit
-def _q_positive_definite(Jm, Pm, r, W):
-    """Is Q_r = (P - r J)^T J positive definite (n_-(Q_r) = 0)? Cholesky after scaling."""
+def _q_positive_definite(Jm, Pm, W):
+    """Is Q_0 = P^T J positive definite (n_-(Q_0) = 0)? Cholesky after scaling."""
     for i in range(6):
         for j in range(i, 6):
             s = 0.0
             for k in range(6):
-                s += (Pm[k, i] - r * Jm[k, i]) * Jm[k, j] + (Pm[k, j] - r * Jm[k, j]) * Jm[k, i]
+                s += Pm[k, i] * Jm[k, j] + Pm[k, j] * Jm[k, i]
             W[i, j] = 0.5 * s
             W[j, i] = 0.5 * s
     for i in range(6):
@@ -552,19 +571,10 @@ def _det_sign_cond(Jm, W):
     pmin = np.inf
     pmax = 0.0
     for k in range(6):
-        p = k
-        big = abs(W[k, k])
-        for i in range(k + 1, 6):
-            if abs(W[i, k]) > big:
-                big = abs(W[i, k])
-                p = i
-        if big == 0.0:
+        sw = _partial_pivot(W, k, 6, 6)
+        if sw < 0:
             return 0, 0.0
-        if p != k:
-            for j in range(6):
-                tmp = W[k, j]
-                W[k, j] = W[p, j]
-                W[p, j] = tmp
+        if sw > 0:
             det = -det
         piv = W[k, k]
         det *= piv
@@ -588,19 +598,8 @@ def _inverse(A, Ainv, M):
     pmin = np.inf
     pmax = 0.0
     for k in range(6):
-        p = k
-        big = abs(M[k, k])
-        for i in range(k + 1, 6):
-            if abs(M[i, k]) > big:
-                big = abs(M[i, k])
-                p = i
-        if big == 0.0:
+        if _partial_pivot(M, k, 6, 12) < 0:
             return 0.0
-        if p != k:
-            for j in range(12):
-                tmp = M[k, j]
-                M[k, j] = M[p, j]
-                M[p, j] = tmp
         piv = M[k, k]
         pmin = min(pmin, abs(piv))
         pmax = max(pmax, abs(piv))
@@ -846,6 +845,50 @@ def _right_solve_upper(v, base, R):
 
 
 @_jit
+def _gram_schmidt(F, R):
+    """Modified Gram-Schmidt on the columns of F (rows, cols) in place: F_in = F R, R (cols,
+    cols) upper triangular (zeros below the diagonal). Both kernels' QR of a frame."""
+    rows, cols = F.shape
+    for j in range(cols):
+        for k in range(j):
+            d = 0.0
+            for i in range(rows):
+                d += F[i, k] * F[i, j]
+            R[k, j] = d
+            for i in range(rows):
+                F[i, j] -= d * F[i, k]
+        nrm = 0.0
+        for i in range(rows):
+            nrm += F[i, j] * F[i, j]
+        nrm = np.sqrt(nrm)
+        R[j, j] = nrm
+        for i in range(j + 1, cols):
+            R[i, j] = 0.0
+        for i in range(rows):
+            F[i, j] /= nrm
+
+
+@_jit
+def _finish(info, t_end, n_acc, n_rej, n_conj, status):
+    """status, with info = (the first conjugate point or the end, accepted and rejected
+    steps, conjugate points counted)."""
+    info[0] = t_end
+    info[1] = n_acc
+    info[2] = n_rej
+    info[3] = n_conj
+    return status
+
+
+@_jit
+def _failed(info, t, n_acc, n_rej):
+    """FAILED, with info = (where it stopped, accepted and rejected steps)."""
+    info[0] = t
+    info[1] = n_acc
+    info[2] = n_rej
+    return FAILED
+
+
+@_jit
 def _renormalize(y, k0, Racc, canonical, dsc, Y, R, T, Jt, Pt):
     """Right-multiply the columns of (M; J) by R^-1, R from the QR factorisation of the frame.
 
@@ -869,24 +912,7 @@ def _renormalize(y, k0, Racc, canonical, dsc, Y, R, T, Jt, Pt):
             for j in range(6):
                 Y[i, j] = y[6 + 6 * i + j]
                 Y[6 + i, j] = y[42 + 6 * i + j]
-    for i in range(6):
-        for j in range(6):
-            R[i, j] = 0.0
-    for j in range(6):  # modified Gram-Schmidt
-        for k in range(j):
-            d = 0.0
-            for i in range(12):
-                d += Y[i, k] * Y[i, j]
-            R[k, j] = d
-            for i in range(12):
-                Y[i, j] -= d * Y[i, k]
-        nrm = 0.0
-        for i in range(12):
-            nrm += Y[i, j] * Y[i, j]
-        nrm = np.sqrt(nrm)
-        R[j, j] = nrm
-        for i in range(12):
-            Y[i, j] /= nrm
+    _gram_schmidt(Y, R)
     _apply_upper(y, k0, Racc, R, T)
 
 
@@ -999,7 +1025,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     mode = M_TRUSTED
     s_j = 1  # sign of det J at the last step point
     v_old = 1.0  # column-norm volume of the frame at the last step point
-    p_old = 1.0  # normalised det(P - r J) there
+    p_old = 1.0  # normalised det P there
     t_ck = 0.0
     h_ck = 0.0
     kout_ck = 0
@@ -1011,12 +1037,12 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     n_rec = 0
 
     max_steps = 200000
-    a10 = 1 / 5
-    a20, a21 = 3 / 40, 9 / 40
-    a30, a31, a32 = 44 / 45, -56 / 15, 32 / 9
-    a40, a41, a42, a43 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-    a50, a51, a52, a53, a54 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-    b0, b2, b3, b4, b5 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+    a10 = _A[1, 0]
+    a20, a21 = _A[2, 0], _A[2, 1]
+    a30, a31, a32 = _A[3, 0], _A[3, 1], _A[3, 2]
+    a40, a41, a42, a43 = _A[4, 0], _A[4, 1], _A[4, 2], _A[4, 3]
+    a50, a51, a52, a53, a54 = _A[5, 0], _A[5, 1], _A[5, 2], _A[5, 3], _A[5, 4]
+    b0, b2, b3, b4, b5 = _B[0], _B[2], _B[3], _B[4], _B[5]
     e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
     while True:
         if t >= 1.0:
@@ -1109,16 +1135,16 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+                p_old = _proxy_signed(Po, v_old, W)
                 mode = M_PD
                 first = True
             else:
                 first = False
             if mode == M_PD:
                 v_new = _col_norms(Jm, Pm)
-                p_new = _proxy_signed(Jm, Pm, 0.0, v_new, W)
+                p_new = _proxy_signed(Pm, v_new, W)
                 if (p_old * p_new > 0.0 and min(abs(p_old), abs(p_new)) >= PROXY_MIN
-                        and _q_positive_definite(Jm, Pm, 0.0, W)):
+                        and _q_positive_definite(Jm, Pm, W)):
                     # W_0 stays positive definite and has no pole: no conjugate point
                     s_j = 1 if p_new > 0.0 else -1
                     v_old = v_new
@@ -1128,7 +1154,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                             Jo[i, j] = Jm[i, j]
                             Po[i, j] = Pm[i, j]
                 elif first:
-                    # keep r = 0 (n_0 = 0 is known for it) and shrink the step instead
+                    # keep W_0 (n_0 = 0 is known for it) and shrink the step instead
                     mode = M_TRUSTED
                     h *= 0.5
                     n_rej += 1
@@ -1261,7 +1287,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
             if verdict and mode != M_SCREEN:
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+                p_old = _proxy_signed(Po, v_old, W)
         h_now = h
         if err < 1e-10:
             h *= 5.0
@@ -1306,37 +1332,51 @@ def chart_nu2_batch(U, ci, out):
 
 
 @_jit
-def verdict(a, ci, rtol, atol, screen_rtol, info):
+def verdict_two_pass(a, ci, rtol, atol, screen_rtol, opts, t_out, out_lo, out_hi, y_end, y_out,
+                     info):
     """Theorem 7 for one unit-rod chart point, in two passes; returns STABLE, UNSTABLE, FAILED.
 
-    Pass 1 screens at the loose ``screen_rtol`` without the pose: a sign change of det J
-    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at rtol,
-    so a stable verdict always comes from the accurate count with multiplicity.
+    Pass 1 (skipped if ``screen_rtol <= 0``) screens at the loose ``screen_rtol`` (absolute
+    tolerance ``screen_rtol * VERDICT_ATOL_RATIO``) without the pose: a sign change of det J
+    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at
+    rtol, atol, with the extra ``opts`` (OPT_POSE) and dense output as in ``integrate``, so
+    a stable verdict always comes from the accurate count with multiplicity.
     info[0] receives the first conjugate point's t (upper bound of its step) if unstable.
+    The one place of this policy.
     """
     no_conj = np.empty(0)
+    st = STABLE
+    if screen_rtol > 0.0:
+        t_none = np.empty(0)
+        y_none = np.empty((0, 1))
+        st = integrate(a, ci, screen_rtol, screen_rtol * VERDICT_ATOL_RATIO,
+                       OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info, no_conj)
+    if st == UNSTABLE:
+        return UNSTABLE
+    return integrate(a, ci, rtol, atol, opts | OPT_VERDICT, t_out, out_lo, out_hi, y_end, y_out,
+                     info, no_conj)
+
+
+@_jit
+def verdict(a, ci, rtol, atol, screen_rtol, info):
+    """Theorem 7 for one unit-rod chart point (``verdict_two_pass`` without the pose)."""
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    st = integrate(a, ci, screen_rtol, screen_rtol * 1e-3, OPT_VERDICT | OPT_SCREEN_ONLY,
-                   t_out, 0, 1, y_end, y_out, info, no_conj)
-    if st == UNSTABLE:
-        return UNSTABLE
-    return integrate(a, ci, rtol, atol, OPT_VERDICT, t_out, 0, 1, y_end, y_out, info, no_conj)
+    return verdict_two_pass(a, ci, rtol, atol, screen_rtol, 0, t_out, 0, 1, y_end, y_out, info)
 
 
 @_jit
 def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
-    """Theorem 7 verdict for each row of A (k, 6): out[k] = 1 stable, 0 unstable or outside
-    the chart (nu <= chart_tol, not integrated; t_first 0), -1 failed."""
+    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
+    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED."""
     info = np.zeros(4)
     for k in range(A.shape[0]):
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
-            out[k] = 0
+            out[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = verdict(A[k], ci, rtol, atol, screen_rtol, info)
-        out[k] = 1 if st == STABLE else (0 if st == UNSTABLE else -1)
+        out[k] = verdict(A[k], ci, rtol, atol, screen_rtol, info)
         t_first[k] = info[0]
 
 
@@ -1344,18 +1384,17 @@ def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
 def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
     """The single-point fast path of Rod.is_stable: chart test, unit scaling and verdict.
 
-    Returns 1 stable, 0 unstable or outside the chart, -1 failed, -2 non-finite input.
+    Returns STABLE, UNSTABLE (also outside the chart), FAILED or NOT_FINITE.
     """
     u = np.empty(6)
     for i in range(6):
         if not np.isfinite(a_phys[i]):
-            return -2
+            return NOT_FINITE
         u[i] = a_phys[i] * scale[i]
     if chart_nu2(u, ci) <= chart_tol * chart_tol:
-        return 0
+        return UNSTABLE
     info = np.zeros(4)
-    st = verdict(u, ci, rtol, atol, screen_rtol, info)
-    return 1 if st == STABLE else (0 if st == UNSTABLE else -1)
+    return verdict(u, ci, rtol, atol, screen_rtol, info)
 
 
 @_jit
@@ -1389,13 +1428,10 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
     conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
-    no_conj = np.empty(0)
     y_end = np.empty(NY)
     info = np.zeros(4)
     m = t_nodes.shape[0]
     buf = np.empty((m, 3))
-    t_none = np.empty(0)
-    y_none = np.empty((0, 1))
     for k in range(A.shape[0]):
         for i in range(4):
             for j in range(4):
@@ -1405,14 +1441,8 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
             status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = STABLE
-        if screen_rtol > 0.0:
-            st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3,
-                           OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info,
-                           no_conj)
-        if st != UNSTABLE:
-            st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_nodes, I_P, I_P + 3,
-                           y_end, buf, info, no_conj)
+        st = verdict_two_pass(A[k], ci, rtol, atol, screen_rtol, OPT_POSE, t_nodes, I_P,
+                              I_P + 3, y_end, buf, info)
         status[k] = st
         t_first[k] = info[0]
         if st == STABLE:
@@ -1437,10 +1467,12 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tips, jac, status):
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
+                       jac, status):
     """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
     (Newton, continuation), with the verdict or (``verdict`` False) without it: unit scaling
-    (a * scale), the chart test, the integration, and the tips and J scaled back.
+    (a * scale), the chart test, the integration (the verdict screened at ``screen_rtol``, see
+    verdict_two_pass), and the tips and J scaled back.
 
     status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
     verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
@@ -1465,11 +1497,8 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tip
             status[k] = UNSTABLE
             continue
         if verdict:
-            st = integrate(u, ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1,
-                           y_end, y_out, info, no_conj)
-            if st != UNSTABLE:
-                st = integrate(u, ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
-                               y_out, info, no_conj)
+            st = verdict_two_pass(u, ci, rtol, atol, screen_rtol, OPT_POSE, t_out, 0, 1, y_end,
+                                  y_out, info)
         else:
             st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
                            no_conj)
@@ -1485,6 +1514,18 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tip
 
 
 @_jit
+def _to_unit_rod(A, scale, U):
+    """U = A * scale row by row (physical chart points to the unit rod's); returns -1, or
+    -2 - index of the first row that is not finite (U then partly filled)."""
+    for r in range(A.shape[0]):
+        for i in range(6):
+            if not np.isfinite(A[r, i]):
+                return -2 - r
+            U[r, i] = A[r, i] * scale[i]
+    return -1
+
+
+@_jit
 def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, stable,
                     s_first, tips, positions):
     """Rod.shapes in one call for physical chart points A (k, 6): unit scaling (a * scale),
@@ -1496,11 +1537,9 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
     """
     k = A.shape[0]
     U = np.empty((k, 6))
-    for r in range(k):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                return -2 - r
-            U[r, i] = A[r, i] * scale[i]
+    bad = _to_unit_rod(A, scale, U)
+    if bad < -1:
+        return bad
     status = np.empty(k, np.int64)
     t_first = np.empty(k)
     shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
@@ -1527,17 +1566,15 @@ def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, st
     freeconf_shapes."""
     k = A.shape[0]
     U = np.empty((k, 6))
-    for r in range(k):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                return -2 - r
-            U[r, i] = A[r, i] * scale[i]
+    bad = _to_unit_rod(A, scale, U)
+    if bad < -1:
+        return bad
     out = np.empty(k, np.int64)
     t_first = np.empty(k)
     verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
     for r in range(k):
-        if out[r] < 0:
+        if out[r] == FAILED:
             return r
-        stable[r] = out[r] == 1
+        stable[r] = out[r] == STABLE
         s_first[r] = np.inf if stable[r] else t_first[r] * length
     return -1

@@ -8,7 +8,26 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class Equilibrium:
+class EquilibriumBase:
+    """The fields the 3-D and the planar rod's equilibria share, in this order (each class
+    documents them in its own coordinates); subclasses add theirs, ending with ``energy`` and
+    ``conjugate_points``."""
+
+    a: np.ndarray
+    stable: bool
+    tip: np.ndarray
+    jacobian: np.ndarray
+    s: np.ndarray
+    positions: np.ndarray
+
+    @property
+    def first_conjugate_point(self) -> float | None:
+        """Arclength of the first conjugate point, None if there is none in (0, length]."""
+        return self.conjugate_points[0] if self.conjugate_points else None
+
+
+@dataclass(frozen=True)
+class Equilibrium(EquilibriumBase):
     """Everything the chart point ``a`` determines, in the rod's own units.
 
     Attributes:
@@ -30,19 +49,8 @@ class Equilibrium:
             (there J(t) is singular for every t and Theorem 7 does not apply; stable is False).
     """
 
-    a: np.ndarray
-    stable: bool
-    tip: np.ndarray
-    jacobian: np.ndarray
-    s: np.ndarray
-    positions: np.ndarray
     frames: np.ndarray
     mu: np.ndarray
     strain: np.ndarray
     energy: float
     conjugate_points: tuple[float, ...]
-
-    @property
-    def first_conjugate_point(self) -> float | None:
-        """Arclength of the first conjugate point, None if there is none in (0, length]."""
-        return self.conjugate_points[0] if self.conjugate_points else None

@@ -23,6 +23,7 @@ import numpy as np
 from .. import checks
 from ..errors import IntegrationError, InvalidInputError
 from . import planar_kernel as _pk
+from .equilibrium_shape import EquilibriumBase
 from .rod import ACCURATE_ATOL, ACCURATE_RTOL, CHART_TOL, VERDICT_ATOL, VERDICT_RTOL
 
 DIM = 3
@@ -32,20 +33,7 @@ COORDS = ("m", "f1", "f2")
 
 def as_planar_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
     """(3,) or (k, 3) array-like -> ((k, 3) float array, was_single). Raises on bad input."""
-    try:
-        arr = np.asarray(a, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be an array of 3 numbers, got {a!r}") from None
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != DIM:
-        raise InvalidInputError(
-            f"`{name}` must have shape (3,) or (k, 3) (m, f1, f2), got shape {np.shape(a)}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InvalidInputError(f"`{name}` must be finite, found {arr[tuple(bad)]} at {tuple(bad)}")
-    return np.ascontiguousarray(arr), single
+    return checks.chart_points(a, DIM, name, " (m, f1, f2)")
 
 
 def pose_matrix(q: np.ndarray) -> np.ndarray:
@@ -60,7 +48,7 @@ def pose_matrix(q: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class PlanarEquilibrium:
+class PlanarEquilibrium(EquilibriumBase):
     """Everything the chart point ``a`` determines, in the rod's own units.
 
     Attributes:
@@ -76,21 +64,11 @@ class PlanarEquilibrium:
             multiplicity (empty outside the chart, where J is singular for every t).
     """
 
-    a: np.ndarray
-    stable: bool
-    tip: np.ndarray
-    jacobian: np.ndarray
-    s: np.ndarray
-    positions: np.ndarray
     angles: np.ndarray
     mu: np.ndarray
     curvature: np.ndarray
     energy: float
     conjugate_points: tuple[float, ...]
-
-    @property
-    def first_conjugate_point(self) -> float | None:
-        return self.conjugate_points[0] if self.conjugate_points else None
 
 
 class PlanarRod:
@@ -146,6 +124,9 @@ class PlanarRod:
         states = np.zeros((k if n_nodes else 0, len(t), _pk.NY))
         r = _pk.verdict_batch(A, self._to_unit, self._k, CHART_TOL, rtol, rtol * VERDICT_ATOL
                               / VERDICT_RTOL, t, stable, s_first, states)
+        if r <= -2:
+            raise InvalidInputError(f"`a` = {A[-2 - r].tolist()} overflows in the unit rod's "
+                                    "units")
         if r >= 0:
             raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
         s_first *= self.length

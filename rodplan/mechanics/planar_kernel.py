@@ -65,14 +65,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernel import _A, _B, _E, SCALE_ROT, SCALE_TRANS, _dense, _jit
+from ._kernel import (
+    _A,
+    _B,
+    _E,
+    FAILED,
+    SCALE_ROT,
+    SCALE_TRANS,
+    STABLE,
+    UNSTABLE,
+    _dense,
+    _failed,
+    _finish,
+    _gram_schmidt,
+    _jit,
+)
 
 NY = 24
 I_MU, I_M, I_J, I_Q = 0, 3, 12, 21
-
-STABLE = 0
-UNSTABLE = 1
-FAILED = 2
 
 OPT_VERDICT = 2  # decide stability, stop at the first conjugate point
 OPT_LOCATE = 4  # locate the first conjugate point by bisection (else report the step end)
@@ -121,7 +131,7 @@ def _renormalize(y, Racc):
             F[r, j] = y[3 + 3 * r + j]
             F[3 + r, j] = y[12 + 3 * r + j]
     R = np.empty((3, 3))
-    _orthonormalize(F, R)
+    _gram_schmidt(F, R)
     for r in range(3):
         for j in range(3):
             y[3 + 3 * r + j] = F[r, j]
@@ -252,28 +262,6 @@ def _sym_eig3(W, out):
 
 
 @_jit
-def _orthonormalize(F, R):
-    """Modified Gram-Schmidt on the columns of F (6, 3) in place; R (3, 3) upper: F_in = F R."""
-    for j in range(3):
-        for i in range(j):
-            acc = 0.0
-            for r in range(6):
-                acc += F[r, i] * F[r, j]
-            R[i, j] = acc
-            for r in range(6):
-                F[r, j] -= acc * F[r, i]
-        nrm = 0.0
-        for r in range(6):
-            nrm += F[r, j] * F[r, j]
-        nrm = np.sqrt(nrm)
-        R[j, j] = nrm
-        for i in range(j + 1, 3):
-            R[i, j] = 0.0
-        for r in range(6):
-            F[r, j] /= nrm
-
-
-@_jit
 def _det3(A):
     return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
             - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
@@ -298,7 +286,7 @@ def phases(y, k, dr, dt, out):
         for j in range(3):
             F[i, j] = X[i, j]
             F[3 + i, j] = Y[i, j]
-    _orthonormalize(F, R)
+    _gram_schmidt(F, R)
     best = -1.0
     bc = 0
     for c in range(4):
@@ -442,10 +430,7 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
         k_out += 1
     while t < 1.0:
         if n_acc + n_rej > MAX_STEPS:
-            info[0] = t
-            info[1] = n_acc
-            info[2] = n_rej
-            return FAILED
+            return _failed(info, t, n_acc, n_rej)
         if t + h > 1.0:
             h = 1.0 - t
         err = _step(y, K, h, k, yt, ynew, atol, rtol)
@@ -453,8 +438,7 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
             h *= 0.25
             n_rej += 1
             if h < H_MIN:
-                info[0] = t
-                return FAILED
+                return _failed(info, t, n_acc, n_rej)
             continue
         if err > 1.0:
             h *= max(0.2, 0.9 * err**-0.2)
@@ -473,10 +457,7 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     h *= 0.5
                     n_rej += 1
                     if h < H_MIN:
-                        info[0] = t
-                        info[1] = n_acc
-                        info[2] = n_rej
-                        return FAILED
+                        return _failed(info, t, n_acc, n_rej)
                     continue
                 for i in range(3):
                     Phi[i] = ph[i]
@@ -502,10 +483,7 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     h *= max(0.2, min(0.5, 0.8 * ROT_MAX / max(worst, 1e-300)))
                     n_rej += 1
                     if h < H_MIN:
-                        info[0] = t
-                        info[1] = n_acc
-                        info[2] = n_rej
-                        return FAILED
+                        return _failed(info, t, n_acc, n_rej)
                     continue
                 c_old = _count(Phi)
                 for i in range(3):
@@ -549,11 +527,7 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
         for i in range(NY):
             y_out[k_out, i] = y[i]
         k_out += 1
-    info[0] = t_first if status == UNSTABLE else t
-    info[1] = n_acc
-    info[2] = n_rej
-    info[3] = n_conj
-    return status
+    return _finish(info, t_first if status == UNSTABLE else t, n_acc, n_rej, n_conj, status)
 
 
 @_jit
@@ -590,7 +564,8 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
     """Verdicts (and states at t_nodes if states has rows) for physical points A (k, 3).
 
     scale = (L, L^2, L^2). Points with nu <= chart_tol are not stable (s_first 0). Returns -1,
-    or the index of the first point whose integration failed, or -2 for a non-finite input.
+    or the index of the first point whose integration failed, or -2 - index for the first
+    point that is not finite in the unit rod's units (as the 3-D kernel's batches).
     """
     n_nodes = t_nodes.shape[0]
     a = np.empty(3)
@@ -602,7 +577,7 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
         for i in range(3):
             a[i] = A[p, i] * scale[i]
             if not np.isfinite(a[i]):
-                return -2
+                return -2 - p
         nu = np.sqrt((a[0] * k) ** 2 + (a[2] * k) ** 2)
         if nu <= chart_tol:
             stable[p] = False

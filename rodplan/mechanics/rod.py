@@ -51,21 +51,7 @@ __all__ = ["ACCURATE_ATOL", "ACCURATE_RTOL", "CHART_TOL", "SCREEN_RTOL", "VERDIC
 
 def as_chart_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
     """(6,) or (k, 6) array-like -> ((k, 6) float array, was_single). Raises on bad input."""
-    try:
-        arr = np.asarray(a, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be an array of 6 numbers, got {a!r}") from None
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 6:
-        raise InvalidInputError(
-            f"`{name}` must have shape (6,) or (k, 6), got shape {np.shape(a)}"
-        )
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InvalidInputError(f"`{name}` must be finite, found {arr[tuple(bad)]} at {tuple(bad)}")
-    return np.ascontiguousarray(arr), single
+    return checks.chart_points(a, 6, name)
 
 
 def points_fast(A, name: str = "a") -> np.ndarray:
@@ -172,9 +158,9 @@ class Rod:
                 raise InvalidInputError(f"`a` must be an array of 6 numbers, got {A!r}") from None
             r = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
                                  VERDICT_ATOL, SCREEN_RTOL)
-            if r >= 0:
-                return r == 1
-            if r == -2:
+            if r == _k.STABLE or r == _k.UNSTABLE:
+                return r == _k.STABLE
+            if r == _k.NOT_FINITE:
                 as_chart_points(arr)  # raises with the offending entry
             raise IntegrationError(f"integration failed for a = {arr.tolist()}")
         stable, _ = self.stability(A)
@@ -266,7 +252,7 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), verdict, T, J, st)
+                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
