@@ -77,8 +77,8 @@ from ._kernel import (
     _dense,
     _failed,
     _finish,
-    _gram_schmidt,
     _jit,
+    _largest_column2,
 )
 
 NY = 24
@@ -117,13 +117,7 @@ def _renormalize(y, Racc):
     """If a column of (M; J) has grown past RENORM_MAX, replace (M; J) by an orthonormal basis
     of the same column space, (M; J) = (M; J)_new R, and keep Racc <- R Racc (so that the
     original columns are (M; J)_new Racc). The plane, and so the count, is unchanged."""
-    big = 0.0
-    for j in range(3):
-        nrm = 0.0
-        for r in range(3):
-            nrm += y[3 + 3 * r + j] ** 2 + y[12 + 3 * r + j] ** 2
-        big = max(big, nrm)
-    if big <= RENORM_MAX * RENORM_MAX:
+    if _largest_column2(y, I_M, I_J, 3) <= RENORM_MAX * RENORM_MAX:
         return False
     F = np.empty((6, 3))
     for r in range(3):
@@ -131,7 +125,7 @@ def _renormalize(y, Racc):
             F[r, j] = y[3 + 3 * r + j]
             F[3 + r, j] = y[12 + 3 * r + j]
     R = np.empty((3, 3))
-    _gram_schmidt(F, R)
+    _orthonormalize(F, R)
     for r in range(3):
         for j in range(3):
             y[3 + 3 * r + j] = F[r, j]
@@ -262,6 +256,31 @@ def _sym_eig3(W, out):
 
 
 @_jit
+def _orthonormalize(F, R):
+    """Modified Gram-Schmidt on the columns of F (6, 3) in place; R (3, 3) upper: F_in = F R.
+    (The 3-D kernel's _renormalize writes the same for its (12, 6) frame: one function with
+    the sizes as arguments changed the last bits of both kernels' results, the loops no longer
+    being of constant length; so each keeps its own.)"""
+    for j in range(3):
+        for i in range(j):
+            acc = 0.0
+            for r in range(6):
+                acc += F[r, i] * F[r, j]
+            R[i, j] = acc
+            for r in range(6):
+                F[r, j] -= acc * F[r, i]
+        nrm = 0.0
+        for r in range(6):
+            nrm += F[r, j] * F[r, j]
+        nrm = np.sqrt(nrm)
+        R[j, j] = nrm
+        for i in range(j + 1, 3):
+            R[i, j] = 0.0
+        for r in range(6):
+            F[r, j] /= nrm
+
+
+@_jit
 def _det3(A):
     return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
             - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
@@ -286,7 +305,7 @@ def phases(y, k, dr, dt, out):
         for j in range(3):
             F[i, j] = X[i, j]
             F[3 + i, j] = Y[i, j]
-    _gram_schmidt(F, R)
+    _orthonormalize(F, R)
     best = -1.0
     bc = 0
     for c in range(4):
