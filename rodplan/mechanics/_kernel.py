@@ -14,7 +14,7 @@ State vector ``y`` (length ``NY = 90``)::
     y[78:87]  R  (3x3, row-major)                  rotation of q(t), eq. (25)
     y[87:90]  p  (3,)                              position of q(t), eq. (25)
 
-The pose block is integrated only when asked (``OPT_POSE``); the verdict does not need it.
+The pose block is integrated only when asked (``with_pose``); the verdict does not need it.
 
 Integrator: Dormand-Prince 5(4) with its 4th-order dense output (the tableau of
 ``scipy.integrate.RK45``), error control on the whole state, written out for numba.
@@ -66,8 +66,7 @@ with their multiplicity, not by the sign of det J alone:
   positive definite (a Cholesky test) and pole-free, no conjugate point is possible (M_PD).
   Counting starts only at the first pole, long after round-off in the tiny entries of J has
   stopped mattering.
-* Screening. A verdict runs in two passes (``verdict_two_pass``, the one place of this
-  policy): first a loose pass (OPT_SCREEN_ONLY,
+* Screening. A verdict runs in two passes (``verdict``): first a loose pass (OPT_SCREEN_ONLY,
   tolerance ``screen_rtol``, no pose) that, past the first pole, follows only the sign of
   det J (M_SCREEN), compared only at points where J is well conditioned (pivot ratio
   >= SCREEN_COND_MIN). A sign change between two such points proves a conjugate point and ends
@@ -86,20 +85,14 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..tolerances import VERDICT_ATOL_RATIO
-
 NY = 90
 NV = 78  # mu, M and J: all that the verdict needs
 I_MU, I_M, I_J, I_R, I_P = 0, 6, 42, 78, 87
 
-# Status codes, the kernel's only encoding of a verdict (integrate, the batches, the planar
-# kernel): UNSTABLE also outside the chart (not integrated); NOT_FINITE only from
-# is_stable_one (a non-finite input). The batches that return "the row at fault" return -1
-# if there is none.
+# Status codes returned by the kernel.
 STABLE = 0
 UNSTABLE = 1
 FAILED = 2
-NOT_FINITE = 3
 
 # Kernel options (bit flags).
 OPT_POSE = 1  # integrate q(t) as well
@@ -115,7 +108,7 @@ M_PD = 1  # W_0 positive definite, det P of one sign: no conjugate point possibl
 M_SCREEN = 2  # det J's sign only; early exit on a change; else redo from the checkpoint
 M_COUNT = 3  # the full count with multiplicity
 
-# Normalised det P below this is singular to working precision (positive-definite mode).
+# Normalised det(P - r J) below this is singular to working precision (positive-definite mode).
 PROXY_MIN = 1e-12
 # While counting, a step is retried smaller if the plane of the orthonormal frame (J; P) turns
 # by more than this in it (_plane_turn, a bound on the sines of its principal angles): it
@@ -138,10 +131,10 @@ ANGLE_SAFETY = 1.25
 SCREEN_COND_MIN = 1e-2
 # Renormalise the columns of (M; J) when one grows past this (see _renormalize).
 RENORM_MAX = 1e3
+# References r of R = r I for the shear of the momentum: P - r J.
 
-# Dormand-Prince 5(4) (as scipy.integrate.RK45), the one tableau of both kernels: stages _A,
-# weights _B, error weights _E, dense output _P (the nodes c are not needed: the equations
-# are autonomous).
+# Dormand-Prince 5(4) (as scipy.integrate.RK45).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array(
     [
         [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -171,9 +164,6 @@ _P = np.array(
 # reassoc: with reassociation LLVM may vectorise a floating-point sum differently for two
 # specialisations of one function (array layouts), so results would depend on which ran first.
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
-# the pieces of integrate: inlined in numba's IR, so LLVM sees integrate's arithmetic as one
-# function, as when it was written out in one body (results bit for bit the same)
-_inline = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"}, inline="always")
 
 
 @_jit
@@ -264,36 +254,23 @@ def initial_state(a, n, y):
 
 
 @_jit
-def _partial_pivot(A, k, n, ncols):
-    """Partial pivoting at column k of the n-row A: the row of A[k:n, k] largest in absolute
-    value swapped into row k (columns 0..ncols-1). Returns -1 if that column is zero (A is
-    singular), 1 if rows were swapped (the determinant changes sign), else 0."""
-    p = k
-    big = abs(A[k, k])
-    for i in range(k + 1, n):
-        if abs(A[i, k]) > big:
-            big = abs(A[i, k])
-            p = i
-    if big == 0.0:
-        return -1
-    if p == k:
-        return 0
-    for j in range(ncols):
-        tmp = A[k, j]
-        A[k, j] = A[p, j]
-        A[p, j] = tmp
-    return 1
-
-
-@_jit
 def _lu_det(A, n):
     """Determinant of the n x n matrix A (overwritten), Gaussian elimination, partial pivoting."""
     det = 1.0
     for k in range(n):
-        sw = _partial_pivot(A, k, n, n)
-        if sw < 0:
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                p = i
+        if big == 0.0:
             return 0.0
-        if sw > 0:
+        if p != k:
+            for j in range(n):
+                tmp = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = tmp
             det = -det
         piv = A[k, k]
         det *= piv
@@ -504,38 +481,32 @@ def _col_norms(Jm, Pm):
 
 
 @_jit
-def _proxy_signed(Pm, vol, W):
-    """det P / vol, vol the product of the frame's column norms.
+def _proxy_signed(Jm, Pm, r, vol, W):
+    """det(P - r J) / (vol (1 + r^2)^3), vol the product of the frame's column norms.
 
-    Zero means P is singular (to working precision); the sign is what the bookkeeping uses: a
-    single pole of W_0 = J P^-1 flips it.
+    Zero means P - r J is singular (to working precision); the sign is what the bookkeeping
+    uses: a single pole of W_r flips it.
     """
     for i in range(6):
         for j in range(6):
-            W[i, j] = Pm[i, j]
+            W[i, j] = Pm[i, j] - r * Jm[i, j]
     d = _lu_det(W, 6)
     if vol <= 0.0 or not np.isfinite(vol):
         return 0.0
-    return d / vol
+    c = 1.0 + r * r
+    return d / (vol * c * c * c)
 
 
 @_jit
-def _sym_product(A, Jm, W):
-    """W = (A^T J + J^T A) / 2 for 6x6 A and J: the symmetric Q of the verdict (Q_0 with
-    A = P, Q_S with A = P - S J)."""
+def _q_positive_definite(Jm, Pm, r, W):
+    """Is Q_r = (P - r J)^T J positive definite (n_-(Q_r) = 0)? Cholesky after scaling."""
     for i in range(6):
         for j in range(i, 6):
             s = 0.0
             for k in range(6):
-                s += A[k, i] * Jm[k, j] + A[k, j] * Jm[k, i]
+                s += (Pm[k, i] - r * Jm[k, i]) * Jm[k, j] + (Pm[k, j] - r * Jm[k, j]) * Jm[k, i]
             W[i, j] = 0.5 * s
             W[j, i] = 0.5 * s
-
-
-@_jit
-def _q_positive_definite(Jm, Pm, W):
-    """Is Q_0 = P^T J positive definite (n_-(Q_0) = 0)? Cholesky after scaling."""
-    _sym_product(Pm, Jm, W)
     for i in range(6):
         if W[i, i] <= 0.0:
             return False
@@ -581,10 +552,19 @@ def _det_sign_cond(Jm, W):
     pmin = np.inf
     pmax = 0.0
     for k in range(6):
-        sw = _partial_pivot(W, k, 6, 6)
-        if sw < 0:
+        p = k
+        big = abs(W[k, k])
+        for i in range(k + 1, 6):
+            if abs(W[i, k]) > big:
+                big = abs(W[i, k])
+                p = i
+        if big == 0.0:
             return 0, 0.0
-        if sw > 0:
+        if p != k:
+            for j in range(6):
+                tmp = W[k, j]
+                W[k, j] = W[p, j]
+                W[p, j] = tmp
             det = -det
         piv = W[k, k]
         det *= piv
@@ -608,8 +588,19 @@ def _inverse(A, Ainv, M):
     pmin = np.inf
     pmax = 0.0
     for k in range(6):
-        if _partial_pivot(M, k, 6, 12) < 0:
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, 6):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big == 0.0:
             return 0.0
+        if p != k:
+            for j in range(12):
+                tmp = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = tmp
         piv = M[k, k]
         pmin = min(pmin, abs(piv))
         pmax = max(pmax, abs(piv))
@@ -811,7 +802,13 @@ def _n_neg_qs(Jm, Pm, S, W, perm, A):
             for k in range(6):
                 v -= S[i, k] * Jm[k, j]
             A[i, j] = v
-    _sym_product(A, Jm, W)
+    for i in range(6):
+        for j in range(i, 6):
+            sm = 0.0
+            for k in range(6):
+                sm += A[k, i] * Jm[k, j] + A[k, j] * Jm[k, i]
+            W[i, j] = 0.5 * sm
+            W[j, i] = 0.5 * sm
     return _n_negative(W, 6, perm)
 
 
@@ -846,26 +843,6 @@ def _right_solve_upper(v, base, R):
             for k in range(j):
                 x -= v[base + 6 * i + k] * R[k, j]
             v[base + 6 * i + j] = x / R[j, j]
-
-
-@_jit
-def _finish(info, t_end, n_acc, n_rej, n_conj, status):
-    """status, with info = (the first conjugate point or the end, accepted and rejected
-    steps, conjugate points counted)."""
-    info[0] = t_end
-    info[1] = n_acc
-    info[2] = n_rej
-    info[3] = n_conj
-    return status
-
-
-@_jit
-def _failed(info, t, n_acc, n_rej):
-    """FAILED, with info = (where it stopped, accepted and rejected steps)."""
-    info[0] = t
-    info[1] = n_acc
-    info[2] = n_rej
-    return FAILED
 
 
 @_jit
@@ -914,22 +891,15 @@ def _renormalize(y, k0, Racc, canonical, dsc, Y, R, T, Jt, Pt):
 
 
 @_jit
-def _largest_column2(y, i_m, i_j, n):
-    """The largest squared column norm of the frame (M; J) stored row-major in y, its n x n
-    blocks starting at i_m and i_j (both kernels' test for a renormalisation)."""
-    big = 0.0
-    for j in range(n):
-        v = 0.0
-        for i in range(n):
-            v += y[i_m + n * i + j] ** 2 + y[i_j + n * i + j] ** 2
-        big = max(big, v)
-    return big
-
-
-@_jit
 def _frame_growth(y):
     """Largest column norm of Y = (M; J)."""
-    return np.sqrt(_largest_column2(y, I_M, I_J, 6))
+    big = 0.0
+    for j in range(6):
+        v = 0.0
+        for i in range(6):
+            v += y[6 + 6 * i + j] ** 2 + y[42 + 6 * i + j] ** 2
+        big = max(big, v)
+    return np.sqrt(big)
 
 
 @_jit
@@ -950,239 +920,6 @@ def _locate_sign(y, K, h, s_start, ytmp, Jt, W):
     return hi
 
 
-# ---- the pieces of integrate (inlined into it: the same arithmetic in the same order) ----
-
-# results of a step's verdict test in modes M_TRUSTED / M_PD (_pd_step)
-PD_FREE = 0  # no conjugate point possible in the step
-PD_SHRINK = 1  # the step that leaves M_TRUSTED already meets a pole: retry it smaller
-PD_POLE = 2  # the first pole of W_0: screen or count from the step's start
-# results of a counted step (_count_step)
-C_DONE = 0  # n_start, n_new and s_new are the step's count
-C_RETRY = 1  # the plane turns too far in the step: retry it with the returned h
-C_FAILED = 2  # ... and the step is already as small as allowed
-
-
-@_inline
-def _initial_h(a, ci, rtol):
-    """The first step: about the step DOPRI5 settles on for the fastest scale (|u| and
-    sqrt(|f| / c) bound the rates); error control shrinks it if needed. A smaller start
-    (0.2 rtol**0.2 / rate) costs two or three more steps of ramp-up per call."""
-    fn = np.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5])
-    cmax = max(ci[0], max(ci[1], ci[2]))
-    mn = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-    rate = 1.0 + mn * cmax + np.sqrt(fn * cmax)
-    return min(0.05, 2.0 * rtol**0.2 / rate)
-
-
-@_inline
-def _dopri_step(y, K, h, ci, n, yt, ynew, atol, rtol):
-    """One Dormand-Prince 5(4) step of the first n components from y (K[0] = f(y) given):
-    ynew, K[1..6]; returns the RMS error norm (scaled by atol + rtol |y|)."""
-    a10 = _A[1, 0]
-    a20, a21 = _A[2, 0], _A[2, 1]
-    a30, a31, a32 = _A[3, 0], _A[3, 1], _A[3, 2]
-    a40, a41, a42, a43 = _A[4, 0], _A[4, 1], _A[4, 2], _A[4, 3]
-    a50, a51, a52, a53, a54 = _A[5, 0], _A[5, 1], _A[5, 2], _A[5, 3], _A[5, 4]
-    b0, b2, b3, b4, b5 = _B[0], _B[2], _B[3], _B[4], _B[5]
-    e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
-    for i in range(n):
-        yt[i] = y[i] + h * (a10 * K[0, i])
-    rhs(yt, ci, n, K[1])
-    for i in range(n):
-        yt[i] = y[i] + h * (a20 * K[0, i] + a21 * K[1, i])
-    rhs(yt, ci, n, K[2])
-    for i in range(n):
-        yt[i] = y[i] + h * (a30 * K[0, i] + a31 * K[1, i] + a32 * K[2, i])
-    rhs(yt, ci, n, K[3])
-    for i in range(n):
-        yt[i] = y[i] + h * (a40 * K[0, i] + a41 * K[1, i] + a42 * K[2, i] + a43 * K[3, i])
-    rhs(yt, ci, n, K[4])
-    for i in range(n):
-        yt[i] = y[i] + h * (
-            a50 * K[0, i] + a51 * K[1, i] + a52 * K[2, i] + a53 * K[3, i] + a54 * K[4, i]
-        )
-    rhs(yt, ci, n, K[5])
-    for i in range(n):
-        ynew[i] = y[i] + h * (
-            b0 * K[0, i] + b2 * K[2, i] + b3 * K[3, i] + b4 * K[4, i] + b5 * K[5, i]
-        )
-    rhs(ynew, ci, n, K[6])
-    err = 0.0
-    for i in range(n):
-        e = h * (
-            e0 * K[0, i] + e2 * K[2, i] + e3 * K[3, i] + e4 * K[4, i] + e5 * K[5, i]
-            + e6 * K[6, i]
-        )
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        err += (e / sc) * (e / sc)
-    return np.sqrt(err / n)
-
-
-@_inline
-def _grown_h(h, err, count, rot, sin_v):
-    """The step after an accepted one of size h with error norm err; while counting (count)
-    the plane turns about linearly with the step: keep it within the next step's allowance
-    (0.8 ROT_MAX near the vertical, else what the distance to it allows)."""
-    h_now = h
-    if err < 1e-10:
-        h *= 5.0
-    else:
-        h *= min(5.0, 0.9 * err**-0.2)
-    if count and rot > 0.0:
-        allow = max(0.8 * ROT_MAX, 0.8 * np.sin(np.arcsin(min(1.0, sin_v)) / ANGLE_SAFETY))
-        h = min(h, h_now * allow / rot)
-    return h
-
-
-@_inline
-def _dense_nodes(y, K, h, t, t_out, k_out, out_lo, out_hi, y_out):
-    """Dense output for the requested times t_out[k_out:] in (t, t + h]; returns the next
-    k_out."""
-    tn = t + h
-    n_out = t_out.shape[0]
-    while k_out < n_out and t_out[k_out] <= tn:
-        _dense(y, K, h, (t_out[k_out] - t) / h, out_lo, out_hi, y_out[k_out])
-        k_out += 1
-    return k_out
-
-
-@_inline
-def _copy_frame_state(n, y, k0, Jo, Po, Racc, y2, k02, Jo2, Po2, Racc2):
-    """(y, k0, Jo, Po, Racc) -> (y2, k02, Jo2, Po2, Racc2): the screening pass's checkpoint,
-    kept or restored."""
-    for i in range(n):
-        y2[i] = y[i]
-        k02[i] = k0[i]
-    for i in range(6):
-        for j in range(6):
-            Jo2[i, j] = Jo[i, j]
-            Po2[i, j] = Po[i, j]
-    for i in range(6):
-        for j in range(6):
-            Racc2[i, j] = Racc[i, j]
-
-
-@_inline
-def _start_count(y, k0, Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP):
-    """Enter M_COUNT at y: the canonical frame made orthonormal there, into Jo, Po."""
-    _renormalize(y, k0, Racc, True, dsc, sY, sR, sT, sJ, sP)
-    _frame_scaled(y, Jo, Po, dsc)
-
-
-@_inline
-def _pd_step(y, ynew, Jm, Pm, Jo, Po, W, mode, v_old, p_old, s_j):
-    """Modes M_TRUSTED and M_PD for the step y -> ynew (Jo, Po: the frame at y, updated to
-    ynew's where the step is free). Returns (mode, v_old, p_old, s_j, PD_*)."""
-    _frame(ynew, Jm, Pm)
-    first = False
-    if mode == M_TRUSTED:
-        if _near_identity(Pm):
-            return mode, v_old, p_old, s_j, PD_FREE
-        # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
-        _frame(y, Jo, Po)
-        v_old = _col_norms(Jo, Po)
-        p_old = _proxy_signed(Po, v_old, W)
-        mode = M_PD
-        first = True
-    v_new = _col_norms(Jm, Pm)
-    p_new = _proxy_signed(Pm, v_new, W)
-    if (p_old * p_new > 0.0 and min(abs(p_old), abs(p_new)) >= PROXY_MIN
-            and _q_positive_definite(Jm, Pm, W)):
-        # W_0 stays positive definite and has no pole: no conjugate point
-        s_j = 1 if p_new > 0.0 else -1
-        for i in range(6):
-            for j in range(6):
-                Jo[i, j] = Jm[i, j]
-                Po[i, j] = Pm[i, j]
-        return mode, v_new, p_new, s_j, PD_FREE
-    if first:
-        # keep W_0 (n_0 = 0 is known for it) and shrink the step instead
-        return M_TRUSTED, v_old, p_old, s_j, PD_SHRINK
-    return mode, v_old, p_old, s_j, PD_POLE
-
-
-@_inline
-def _screen_sign(ynew, Jm, W):
-    """Mode M_SCREEN at ynew: (sign of det J, whether it is reliable at the loose tolerance:
-    pivot ratio >= SCREEN_COND_MIN)."""
-    for i in range(6):
-        for j in range(6):
-            Jm[i, j] = ynew[42 + 6 * i + j]
-    s_new, c_new = _det_sign_cond(Jm, W)
-    return s_new, c_new >= SCREEN_COND_MIN
-
-
-@_inline
-def _count_step(ynew, h, s_j, dsc, Jo, Po, Jm, Pm, W, perm, S_ref, sR, sT, sJ, sP, sM,
-                s_ref_ok, counted, sin_v, n_ref_start):
-    """Mode M_COUNT for the step to ynew (module docstring).
-
-    Jo, Po: the orthonormal frame at the step's start. The step is counted with the reference
-    S_ref built there (at >= 45 degrees from the plane in every principal angle) if the plane
-    turns by less than ROT_MAX in it. Returns (C_*, h, rot, s_ref_ok, counted, sin_v,
-    n_ref_start, n_start, n_new, s_new): the (possibly smaller) step, the plane's turn, the
-    state of the step start's reference, and the count: n_-(Q_S) at both ends and the sign
-    of det J at the end (n_new -1: Q_S singular there).
-    """
-    _frame_scaled(ynew, Jm, Pm, dsc)
-    rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ, sP)
-    if not s_ref_ok:
-        # sine of the plane's least angle to the vertical {x = 0} at the step's start:
-        # sigma_min of the J block of the orthonormal frame (lower bound)
-        sin_v = _sin_vertical(Po, W)
-        s_ref_ok = True
-        counted = False
-    far = np.arcsin(min(1.0, sin_v)) > ANGLE_SAFETY * np.arcsin(min(1.0, rot))
-    if far:
-        # the bound compares end points only; a sign change of det J at the step's end
-        # proves the plane met the vertical after all: count the step
-        s_end = _det_sign_j(Jm, W)
-        if s_end != 0 and s_end != s_j:
-            far = False
-    if not far and rot > ROT_MAX:
-        # near the vertical the step is counted with a reference 45 degrees away: the
-        # plane must turn less than that
-        if h > 1e-9:
-            h *= max(0.2, 0.8 * ROT_MAX / rot)
-            return C_RETRY, h, rot, s_ref_ok, counted, sin_v, n_ref_start, 0, 0, s_j
-        return C_FAILED, h, rot, s_ref_ok, counted, sin_v, n_ref_start, 0, 0, s_j
-    if far:
-        # the plane cannot reach the vertical in this step: no conjugate point
-        return C_DONE, h, rot, s_ref_ok, counted, sin_v, n_ref_start, 0, 0, s_j
-    if not counted:
-        _far_reference(Jo, Po, S_ref, W, sR, sT, sM)
-        n_ref_start = _n_neg_qs(Jo, Po, S_ref, W, perm, sR)
-        counted = True
-    n_new = _n_neg_qs(Jm, Pm, S_ref, W, perm, sR)
-    s_new = _det_sign_j(Jm, W)
-    return C_DONE, h, rot, s_ref_ok, counted, sin_v, n_ref_start, n_ref_start, n_new, s_new
-
-
-@_inline
-def _record(conj_out, n_rec, t_ev, k_ev):
-    """Conjugate point t_ev of multiplicity k_ev into conj_out[n_rec:] (as many as fit);
-    returns the new n_rec."""
-    for _q in range(k_ev):
-        if n_rec < conj_out.shape[0]:
-            conj_out[n_rec] = t_ev
-            n_rec += 1
-    return n_rec
-
-
-@_inline
-def _true_state(y, Racc, n, y_end):
-    """y_end <- y with the true M and J: the stored columns times the factor Racc."""
-    for i in range(n):
-        y_end[i] = y[i]
-    for blk in (6, 42):
-        for i in range(6):
-            for j in range(6):
-                v = 0.0
-                for k in range(6):
-                    v += y[blk + 6 * i + k] * Racc[k, j]
-                y_end[blk + 6 * i + j] = v
-
-
 @_jit
 def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info, conj_out):
     """Integrate the unit rod from mu(0) = a over t in [0, 1].
@@ -1196,17 +933,10 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     conj_out: receives the conjugate points found, repeated by multiplicity (as many as fit).
 
     Returns STABLE, UNSTABLE or FAILED (step limit, non-finite state).
-
-    The loop: a Dormand-Prince step (_dopri_step) under error control; for a verdict, the
-    mode machine of the module docstring judges the accurate step (M_TRUSTED / M_PD:
-    _pd_step, M_SCREEN: _screen_sign, M_COUNT: _count_step), which may still ask for a
-    smaller step; then dense output (_dense_nodes), the frame kept well conditioned, and
-    the next step (_grown_h).
     """
     n = NY if (opts & OPT_POSE) else NV
     verdict = (opts & OPT_VERDICT) != 0
     full = (opts & OPT_FULL) != 0
-    locate = (opts & OPT_LOCATE) != 0
     screen_only = (opts & OPT_SCREEN_ONLY) != 0 and not full
     screen = ((opts & OPT_SCREEN) != 0 or screen_only) and not full
     y = np.empty(NY)
@@ -1247,7 +977,14 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     rot = 0.0
     initial_state(a, n, y)
     rhs(y, ci, n, K[0])
-    h = _initial_h(a, ci, rtol)
+    # initial step: about the step DOPRI5 settles on for the fastest scale (|u| and
+    # sqrt(|f| / c) bound the rates); error control shrinks it if needed. A smaller start
+    # (0.2 rtol**0.2 / rate) costs two or three more steps of ramp-up per call.
+    fn = np.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5])
+    cmax = max(ci[0], max(ci[1], ci[2]))
+    mn = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    rate = 1.0 + mn * cmax + np.sqrt(fn * cmax)
+    h = min(0.05, 2.0 * rtol**0.2 / rate)
     t = 0.0
     n_acc = 0
     n_rej = 0
@@ -1262,7 +999,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     mode = M_TRUSTED
     s_j = 1  # sign of det J at the last step point
     v_old = 1.0  # column-norm volume of the frame at the last step point
-    p_old = 1.0  # normalised det P there
+    p_old = 1.0  # normalised det(P - r J) there
     t_ck = 0.0
     h_ck = 0.0
     kout_ck = 0
@@ -1274,6 +1011,13 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     n_rec = 0
 
     max_steps = 200000
+    a10 = 1 / 5
+    a20, a21 = 3 / 40, 9 / 40
+    a30, a31, a32 = 44 / 45, -56 / 15, 32 / 9
+    a40, a41, a42, a43 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+    a50, a51, a52, a53, a54 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+    b0, b2, b3, b4, b5 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+    e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
     while True:
         if t >= 1.0:
             if mode == M_SCREEN and not screen_only:
@@ -1283,22 +1027,68 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 t = t_ck
                 h = h_ck
                 k_out = kout_ck
-                _copy_frame_state(n, y_ck, k0_ck, Jo_ck, Po_ck, Racc_ck, y, K[0], Jo, Po, Racc)
+                for i in range(n):
+                    y[i] = y_ck[i]
+                    K[0, i] = k0_ck[i]
+                for i in range(6):
+                    for j in range(6):
+                        Jo[i, j] = Jo_ck[i, j]
+                        Po[i, j] = Po_ck[i, j]
                 v_old = v_ck
                 p_old = p_ck
                 s_j = s_ck
-                _start_count(y, K[0], Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP)
+                for i in range(6):
+                    for j in range(6):
+                        Racc[i, j] = Racc_ck[i, j]
+                _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
+                _frame_scaled(y, Jo, Po, dsc)
                 s_ref_ok = False
                 continue
             break
         if n_acc + n_rej > max_steps:
-            return _failed(info, t, n_acc, n_rej)
+            info[0] = t
+            info[1] = n_acc
+            info[2] = n_rej
+            return FAILED
         if t + h > 1.0:
             h = 1.0 - t
-        err = _dopri_step(y, K, h, ci, n, yt, ynew, atol, rtol)
+        for i in range(n):
+            yt[i] = y[i] + h * (a10 * K[0, i])
+        rhs(yt, ci, n, K[1])
+        for i in range(n):
+            yt[i] = y[i] + h * (a20 * K[0, i] + a21 * K[1, i])
+        rhs(yt, ci, n, K[2])
+        for i in range(n):
+            yt[i] = y[i] + h * (a30 * K[0, i] + a31 * K[1, i] + a32 * K[2, i])
+        rhs(yt, ci, n, K[3])
+        for i in range(n):
+            yt[i] = y[i] + h * (a40 * K[0, i] + a41 * K[1, i] + a42 * K[2, i] + a43 * K[3, i])
+        rhs(yt, ci, n, K[4])
+        for i in range(n):
+            yt[i] = y[i] + h * (
+                a50 * K[0, i] + a51 * K[1, i] + a52 * K[2, i] + a53 * K[3, i] + a54 * K[4, i]
+            )
+        rhs(yt, ci, n, K[5])
+        for i in range(n):
+            ynew[i] = y[i] + h * (
+                b0 * K[0, i] + b2 * K[2, i] + b3 * K[3, i] + b4 * K[4, i] + b5 * K[5, i]
+            )
+        rhs(ynew, ci, n, K[6])
+        err = 0.0
+        for i in range(n):
+            e = h * (
+                e0 * K[0, i] + e2 * K[2, i] + e3 * K[3, i] + e4 * K[4, i] + e5 * K[5, i]
+                + e6 * K[6, i]
+            )
+            sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) * (e / sc)
+        err = np.sqrt(err / n)
         if not np.isfinite(err):
             if h < 1e-12:
-                return _failed(info, t, n_acc, n_rej)
+                info[0] = t
+                info[1] = n_acc
+                info[2] = n_rej
+                return FAILED
             h *= 0.25
             n_rej += 1
             continue
@@ -1309,35 +1099,70 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
         # ---- the step is accurate; the verdict may still ask for a smaller one ----
         event = False
         if verdict and (t_conj > 1.0 or full):
-            if mode == M_TRUSTED or mode == M_PD:
-                mode, v_old, p_old, s_j, pd = _pd_step(y, ynew, Jm, Pm, Jo, Po, W, mode,
-                                                       v_old, p_old, s_j)
-                if pd == PD_SHRINK:
+            if mode == M_SCREEN:
+                for i in range(6):
+                    for j in range(6):
+                        Jm[i, j] = ynew[42 + 6 * i + j]
+            elif mode != M_COUNT:  # the counting mode takes the scaled frame below
+                _frame(ynew, Jm, Pm)
+            if mode == M_TRUSTED and not _near_identity(Pm):
+                # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
+                _frame(y, Jo, Po)
+                v_old = _col_norms(Jo, Po)
+                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+                mode = M_PD
+                first = True
+            else:
+                first = False
+            if mode == M_PD:
+                v_new = _col_norms(Jm, Pm)
+                p_new = _proxy_signed(Jm, Pm, 0.0, v_new, W)
+                if (p_old * p_new > 0.0 and min(abs(p_old), abs(p_new)) >= PROXY_MIN
+                        and _q_positive_definite(Jm, Pm, 0.0, W)):
+                    # W_0 stays positive definite and has no pole: no conjugate point
+                    s_j = 1 if p_new > 0.0 else -1
+                    v_old = v_new
+                    p_old = p_new
+                    for i in range(6):
+                        for j in range(6):
+                            Jo[i, j] = Jm[i, j]
+                            Po[i, j] = Pm[i, j]
+                elif first:
+                    # keep r = 0 (n_0 = 0 is known for it) and shrink the step instead
+                    mode = M_TRUSTED
                     h *= 0.5
                     n_rej += 1
                     continue
-                if pd == PD_POLE:
-                    if screen:
-                        # the first pole of W_0: keep the step's start, screen by det J's sign
-                        mode = M_SCREEN
-                        t_ck = t
-                        h_ck = h
-                        kout_ck = k_out
-                        _copy_frame_state(n, y, K[0], Jo, Po, Racc, y_ck, k0_ck, Jo_ck, Po_ck,
-                                          Racc_ck)
-                        v_ck = v_old
-                        p_ck = p_old
-                        s_ck = s_j
-                    else:
-                        # start counting: orthonormalise the frame at the step's start, redo it
-                        mode = M_COUNT
-                        _start_count(y, K[0], Racc, dsc, Jo, Po, sY, sR, sT, sJ, sP)
-                        s_ref_ok = False
-                        n_rej += 1
-                        continue
+                elif screen:
+                    # the first pole of W_0: keep the step's start, screen by det J's sign
+                    mode = M_SCREEN
+                    t_ck = t
+                    h_ck = h
+                    kout_ck = k_out
+                    for i in range(n):
+                        y_ck[i] = y[i]
+                        k0_ck[i] = K[0, i]
+                    for i in range(6):
+                        for j in range(6):
+                            Jo_ck[i, j] = Jo[i, j]
+                            Po_ck[i, j] = Po[i, j]
+                    for i in range(6):
+                        for j in range(6):
+                            Racc_ck[i, j] = Racc[i, j]
+                    v_ck = v_old
+                    p_ck = p_old
+                    s_ck = s_j
+                else:
+                    # start counting: orthonormalise the frame at the step's start, redo it
+                    mode = M_COUNT
+                    _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
+                    _frame_scaled(y, Jo, Po, dsc)
+                    s_ref_ok = False
+                    n_rej += 1
+                    continue
             if mode == M_SCREEN:
-                s_new, reliable = _screen_sign(ynew, Jm, W)
-                if reliable:
+                s_new, c_new = _det_sign_cond(Jm, W)
+                if c_new >= SCREEN_COND_MIN:
                     # a point where the sign of det J is reliable at this tolerance; a change
                     # from the last such point proves an odd number of conjugate points since
                     if s_new != s_j:
@@ -1345,19 +1170,55 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                         event = True
                         status = UNSTABLE
                         t_conj = t + h
-                        if locate:
+                        if (opts & OPT_LOCATE) != 0:
                             t_conj = t + h * _locate_sign(y, K, h, s_j, dtmp, Jo, W)
-                        n_rec = _record(conj_out, 0, t_conj, 1)
+                        if conj_out.shape[0] > 0:
+                            conj_out[0] = t_conj
+                            n_rec = 1
                     s_j = s_new
             if mode == M_COUNT:
-                (res, h, rot, s_ref_ok, counted, sin_v, n_ref_start, n_start, n_new,
-                 s_new) = _count_step(ynew, h, s_j, dsc, Jo, Po, Jm, Pm, W, perm, S_ref, sR,
-                                      sT, sJ, sP, sM, s_ref_ok, counted, sin_v, n_ref_start)
-                if res == C_RETRY:
-                    n_rej += 1
-                    continue
-                if res == C_FAILED:
-                    return _failed(info, t, n_acc, n_rej)
+                _frame_scaled(ynew, Jm, Pm, dsc)
+                # Jo, Po: the orthonormal frame at the step's start. The step is counted with
+                # the reference S_ref built there (at >= 45 degrees from the plane in every
+                # principal angle) if the plane turns by less than ROT_MAX in the step.
+                rot = _plane_turn(Jo, Po, Jm, Pm, W, sT, sJ, sP)
+                if not s_ref_ok:
+                    # sine of the plane's least angle to the vertical {x = 0} at the step's
+                    # start: sigma_min of the J block of the orthonormal frame (lower bound)
+                    sin_v = _sin_vertical(Po, W)
+                    s_ref_ok = True
+                    counted = False
+                far = np.arcsin(min(1.0, sin_v)) > ANGLE_SAFETY * np.arcsin(min(1.0, rot))
+                if far:
+                    # the bound compares end points only; a sign change of det J at the step's
+                    # end proves the plane met the vertical after all: count the step
+                    s_end = _det_sign_j(Jm, W)
+                    if s_end != 0 and s_end != s_j:
+                        far = False
+                if not far and rot > ROT_MAX:
+                    # near the vertical the step is counted with a reference 45 degrees away:
+                    # the plane must turn less than that
+                    if h > 1e-9:
+                        h *= max(0.2, 0.8 * ROT_MAX / rot)
+                        n_rej += 1
+                        continue
+                    info[0] = t
+                    info[1] = n_acc
+                    info[2] = n_rej
+                    return FAILED
+                if far:
+                    # the plane cannot reach the vertical in this step: no conjugate point
+                    n_start = 0
+                    n_new = 0
+                    s_new = s_j
+                else:
+                    if not counted:
+                        _far_reference(Jo, Po, S_ref, W, sR, sT, sM)
+                        n_ref_start = _n_neg_qs(Jo, Po, S_ref, W, perm, sR)
+                        counted = True
+                    n_start = n_ref_start
+                    n_new = _n_neg_qs(Jm, Pm, S_ref, W, perm, sR)
+                    s_new = _det_sign_j(Jm, W)
                 # conjugate points in (t, t + h]: n_-(Q_S) dropped (exactly their number, with
                 # multiplicity, since no pole of W_S can occur in the step), det J changed
                 # sign (an odd number), or Q_S is singular at t + h (J singular there)
@@ -1365,21 +1226,28 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                     k_ev = max(1, n_start - n_new)
                     n_conj += k_ev
                     t_ev = t + h
-                    if locate:
+                    if (opts & OPT_LOCATE) != 0:
                         t_ev = t + h * _locate(y, K, h, S_ref, n_start, s_j, dtmp, Jo, Po, W,
                                                perm, dsc, sR)
-                    n_rec = _record(conj_out, n_rec, t_ev, k_ev)
+                    for _q in range(k_ev):
+                        if n_rec < conj_out.shape[0]:
+                            conj_out[n_rec] = t_ev
+                            n_rec += 1
                     if t_conj > 1.0:
                         event = True
                         t_conj = t_ev
                         status = UNSTABLE
                 if s_new != 0:
                     s_j = s_new
-        k_out = _dense_nodes(y, K, h, t, t_out, k_out, out_lo, out_hi, y_out)
+        # dense output for the requested times in (t, t + h]
+        tn = t + h
+        while k_out < n_out and t_out[k_out] <= tn:
+            _dense(y, K, h, (t_out[k_out] - t) / h, out_lo, out_hi, y_out[k_out])
+            k_out += 1
         for i in range(n):
             y[i] = ynew[i]
             K[0, i] = K[6, i]
-        t = t + h
+        t = tn
         n_acc += 1
         if mode == M_COUNT:
             # keep the canonical frame orthonormal while counting (module docstring), from the
@@ -1393,12 +1261,33 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
             if verdict and mode != M_SCREEN:
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Po, v_old, W)
-        h = _grown_h(h, err, mode == M_COUNT, rot, sin_v)
+                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+        h_now = h
+        if err < 1e-10:
+            h *= 5.0
+        else:
+            h *= min(5.0, 0.9 * err**-0.2)
+        if mode == M_COUNT and rot > 0.0:
+            # the plane turns about linearly with the step: keep it within the next step's
+            # allowance (0.8 ROT_MAX near the vertical, else what the distance to it allows)
+            allow = max(0.8 * ROT_MAX, 0.8 * np.sin(np.arcsin(min(1.0, sin_v)) / ANGLE_SAFETY))
+            h = min(h, h_now * allow / rot)
         if event and not full:
             break
-    _true_state(y, Racc, n, y_end)
-    return _finish(info, t_conj if status == UNSTABLE else t, n_acc, n_rej, n_conj, status)
+    for i in range(n):
+        y_end[i] = y[i]
+    for blk in (6, 42):  # the true M and J: stored columns times the factor Racc
+        for i in range(6):
+            for j in range(6):
+                v = 0.0
+                for k in range(6):
+                    v += y[blk + 6 * i + k] * Racc[k, j]
+                y_end[blk + 6 * i + j] = v
+    info[0] = t_conj if status == UNSTABLE else t
+    info[1] = n_acc
+    info[2] = n_rej
+    info[3] = n_conj
+    return status
 
 
 @_jit
@@ -1417,51 +1306,37 @@ def chart_nu2_batch(U, ci, out):
 
 
 @_jit
-def verdict_two_pass(a, ci, rtol, atol, screen_rtol, opts, t_out, out_lo, out_hi, y_end, y_out,
-                     info):
+def verdict(a, ci, rtol, atol, screen_rtol, info):
     """Theorem 7 for one unit-rod chart point, in two passes; returns STABLE, UNSTABLE, FAILED.
 
-    Pass 1 (skipped if ``screen_rtol <= 0``) screens at the loose ``screen_rtol`` (absolute
-    tolerance ``screen_rtol * VERDICT_ATOL_RATIO``) without the pose: a sign change of det J
-    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at
-    rtol, atol, with the extra ``opts`` (OPT_POSE) and dense output as in ``integrate``, so
-    a stable verdict always comes from the accurate count with multiplicity.
+    Pass 1 screens at the loose ``screen_rtol`` without the pose: a sign change of det J
+    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at rtol,
+    so a stable verdict always comes from the accurate count with multiplicity.
     info[0] receives the first conjugate point's t (upper bound of its step) if unstable.
-    The one place of this policy.
     """
     no_conj = np.empty(0)
-    st = STABLE
-    if screen_rtol > 0.0:
-        t_none = np.empty(0)
-        y_none = np.empty((0, 1))
-        st = integrate(a, ci, screen_rtol, screen_rtol * VERDICT_ATOL_RATIO,
-                       OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info, no_conj)
-    if st == UNSTABLE:
-        return UNSTABLE
-    return integrate(a, ci, rtol, atol, opts | OPT_VERDICT, t_out, out_lo, out_hi, y_end, y_out,
-                     info, no_conj)
-
-
-@_jit
-def verdict(a, ci, rtol, atol, screen_rtol, info):
-    """Theorem 7 for one unit-rod chart point (``verdict_two_pass`` without the pose)."""
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    return verdict_two_pass(a, ci, rtol, atol, screen_rtol, 0, t_out, 0, 1, y_end, y_out, info)
+    st = integrate(a, ci, screen_rtol, screen_rtol * 1e-3, OPT_VERDICT | OPT_SCREEN_ONLY,
+                   t_out, 0, 1, y_end, y_out, info, no_conj)
+    if st == UNSTABLE:
+        return UNSTABLE
+    return integrate(a, ci, rtol, atol, OPT_VERDICT, t_out, 0, 1, y_end, y_out, info, no_conj)
 
 
 @_jit
 def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
-    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
-    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED."""
+    """Theorem 7 verdict for each row of A (k, 6): out[k] = 1 stable, 0 unstable or outside
+    the chart (nu <= chart_tol, not integrated; t_first 0), -1 failed."""
     info = np.zeros(4)
     for k in range(A.shape[0]):
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
-            out[k] = UNSTABLE
+            out[k] = 0
             t_first[k] = 0.0
             continue
-        out[k] = verdict(A[k], ci, rtol, atol, screen_rtol, info)
+        st = verdict(A[k], ci, rtol, atol, screen_rtol, info)
+        out[k] = 1 if st == STABLE else (0 if st == UNSTABLE else -1)
         t_first[k] = info[0]
 
 
@@ -1469,17 +1344,18 @@ def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
 def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
     """The single-point fast path of Rod.is_stable: chart test, unit scaling and verdict.
 
-    Returns STABLE, UNSTABLE (also outside the chart), FAILED or NOT_FINITE.
+    Returns 1 stable, 0 unstable or outside the chart, -1 failed, -2 non-finite input.
     """
     u = np.empty(6)
     for i in range(6):
         if not np.isfinite(a_phys[i]):
-            return NOT_FINITE
+            return -2
         u[i] = a_phys[i] * scale[i]
     if chart_nu2(u, ci) <= chart_tol * chart_tol:
-        return UNSTABLE
+        return 0
     info = np.zeros(4)
-    return verdict(u, ci, rtol, atol, screen_rtol, info)
+    st = verdict(u, ci, rtol, atol, screen_rtol, info)
+    return 1 if st == STABLE else (0 if st == UNSTABLE else -1)
 
 
 @_jit
@@ -1513,10 +1389,13 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
     conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
+    no_conj = np.empty(0)
     y_end = np.empty(NY)
     info = np.zeros(4)
     m = t_nodes.shape[0]
     buf = np.empty((m, 3))
+    t_none = np.empty(0)
+    y_none = np.empty((0, 1))
     for k in range(A.shape[0]):
         for i in range(4):
             for j in range(4):
@@ -1526,8 +1405,14 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
             status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = verdict_two_pass(A[k], ci, rtol, atol, screen_rtol, OPT_POSE, t_nodes, I_P,
-                              I_P + 3, y_end, buf, info)
+        st = STABLE
+        if screen_rtol > 0.0:
+            st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3,
+                           OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info,
+                           no_conj)
+        if st != UNSTABLE:
+            st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_nodes, I_P, I_P + 3,
+                           y_end, buf, info, no_conj)
         status[k] = st
         t_first[k] = info[0]
         if st == STABLE:
@@ -1552,12 +1437,10 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
-                       jac, status):
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tips, jac, status):
     """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
     (Newton, continuation), with the verdict or (``verdict`` False) without it: unit scaling
-    (a * scale), the chart test, the integration (the verdict screened at ``screen_rtol``, see
-    verdict_two_pass), and the tips and J scaled back.
+    (a * scale), the chart test, the integration, and the tips and J scaled back.
 
     status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
     verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
@@ -1582,8 +1465,11 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
             status[k] = UNSTABLE
             continue
         if verdict:
-            st = verdict_two_pass(u, ci, rtol, atol, screen_rtol, OPT_POSE, t_out, 0, 1, y_end,
-                                  y_out, info)
+            st = integrate(u, ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1,
+                           y_end, y_out, info, no_conj)
+            if st != UNSTABLE:
+                st = integrate(u, ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
+                               y_out, info, no_conj)
         else:
             st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
                            no_conj)
@@ -1599,18 +1485,6 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
 
 
 @_jit
-def _to_unit_rod(A, scale, U):
-    """U = A * scale row by row (physical chart points to the unit rod's); returns -1, or
-    -2 - index of the first row that is not finite (U then partly filled)."""
-    for r in range(A.shape[0]):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                return -2 - r
-            U[r, i] = A[r, i] * scale[i]
-    return -1
-
-
-@_jit
 def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, stable,
                     s_first, tips, positions):
     """Rod.shapes in one call for physical chart points A (k, 6): unit scaling (a * scale),
@@ -1622,9 +1496,11 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
     """
     k = A.shape[0]
     U = np.empty((k, 6))
-    bad = _to_unit_rod(A, scale, U)
-    if bad < -1:
-        return bad
+    for r in range(k):
+        for i in range(6):
+            if not np.isfinite(A[r, i]):
+                return -2 - r
+            U[r, i] = A[r, i] * scale[i]
     status = np.empty(k, np.int64)
     t_first = np.empty(k)
     shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
@@ -1651,15 +1527,17 @@ def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, st
     freeconf_shapes."""
     k = A.shape[0]
     U = np.empty((k, 6))
-    bad = _to_unit_rod(A, scale, U)
-    if bad < -1:
-        return bad
+    for r in range(k):
+        for i in range(6):
+            if not np.isfinite(A[r, i]):
+                return -2 - r
+            U[r, i] = A[r, i] * scale[i]
     out = np.empty(k, np.int64)
     t_first = np.empty(k)
     verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
     for r in range(k):
-        if out[r] == FAILED:
+        if out[r] < 0:
             return r
-        stable[r] = out[r] == STABLE
+        stable[r] = out[r] == 1
         s_first[r] = np.inf if stable[r] else t_first[r] * length
     return -1

@@ -124,9 +124,6 @@ class PlanarRod:
         states = np.zeros((k if n_nodes else 0, len(t), _pk.NY))
         r = _pk.verdict_batch(A, self._to_unit, self._k, CHART_TOL, rtol, rtol * VERDICT_ATOL
                               / VERDICT_RTOL, t, stable, s_first, states)
-        if r <= -2:
-            raise InvalidInputError(f"`a` = {A[-2 - r].tolist()} overflows in the unit rod's "
-                                    "units")
         if r >= 0:
             raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
         s_first *= self.length

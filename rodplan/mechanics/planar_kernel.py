@@ -65,24 +65,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernel import (
-    _A,
-    _B,
-    _E,
-    FAILED,
-    SCALE_ROT,
-    SCALE_TRANS,
-    STABLE,
-    UNSTABLE,
-    _dense,
-    _failed,
-    _finish,
-    _jit,
-    _largest_column2,
-)
+from ._kernel import _A, _B, _E, SCALE_ROT, SCALE_TRANS, _dense, _jit
 
 NY = 24
 I_MU, I_M, I_J, I_Q = 0, 3, 12, 21
+
+STABLE = 0
+UNSTABLE = 1
+FAILED = 2
 
 OPT_VERDICT = 2  # decide stability, stop at the first conjugate point
 OPT_LOCATE = 4  # locate the first conjugate point by bisection (else report the step end)
@@ -117,7 +107,13 @@ def _renormalize(y, Racc):
     """If a column of (M; J) has grown past RENORM_MAX, replace (M; J) by an orthonormal basis
     of the same column space, (M; J) = (M; J)_new R, and keep Racc <- R Racc (so that the
     original columns are (M; J)_new Racc). The plane, and so the count, is unchanged."""
-    if _largest_column2(y, I_M, I_J, 3) <= RENORM_MAX * RENORM_MAX:
+    big = 0.0
+    for j in range(3):
+        nrm = 0.0
+        for r in range(3):
+            nrm += y[3 + 3 * r + j] ** 2 + y[12 + 3 * r + j] ** 2
+        big = max(big, nrm)
+    if big <= RENORM_MAX * RENORM_MAX:
         return False
     F = np.empty((6, 3))
     for r in range(3):
@@ -257,10 +253,7 @@ def _sym_eig3(W, out):
 
 @_jit
 def _orthonormalize(F, R):
-    """Modified Gram-Schmidt on the columns of F (6, 3) in place; R (3, 3) upper: F_in = F R.
-    (The 3-D kernel's _renormalize writes the same for its (12, 6) frame: one function with
-    the sizes as arguments changed the last bits of both kernels' results, the loops no longer
-    being of constant length; so each keeps its own.)"""
+    """Modified Gram-Schmidt on the columns of F (6, 3) in place; R (3, 3) upper: F_in = F R."""
     for j in range(3):
         for i in range(j):
             acc = 0.0
@@ -449,7 +442,10 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
         k_out += 1
     while t < 1.0:
         if n_acc + n_rej > MAX_STEPS:
-            return _failed(info, t, n_acc, n_rej)
+            info[0] = t
+            info[1] = n_acc
+            info[2] = n_rej
+            return FAILED
         if t + h > 1.0:
             h = 1.0 - t
         err = _step(y, K, h, k, yt, ynew, atol, rtol)
@@ -457,7 +453,8 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
             h *= 0.25
             n_rej += 1
             if h < H_MIN:
-                return _failed(info, t, n_acc, n_rej)
+                info[0] = t
+                return FAILED
             continue
         if err > 1.0:
             h *= max(0.2, 0.9 * err**-0.2)
@@ -476,7 +473,10 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     h *= 0.5
                     n_rej += 1
                     if h < H_MIN:
-                        return _failed(info, t, n_acc, n_rej)
+                        info[0] = t
+                        info[1] = n_acc
+                        info[2] = n_rej
+                        return FAILED
                     continue
                 for i in range(3):
                     Phi[i] = ph[i]
@@ -502,7 +502,10 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
                     h *= max(0.2, min(0.5, 0.8 * ROT_MAX / max(worst, 1e-300)))
                     n_rej += 1
                     if h < H_MIN:
-                        return _failed(info, t, n_acc, n_rej)
+                        info[0] = t
+                        info[1] = n_acc
+                        info[2] = n_rej
+                        return FAILED
                     continue
                 c_old = _count(Phi)
                 for i in range(3):
@@ -546,7 +549,11 @@ def integrate(a, k, rtol, atol, opts, t_out, y_out, y_end, info, conj_out):
         for i in range(NY):
             y_out[k_out, i] = y[i]
         k_out += 1
-    return _finish(info, t_first if status == UNSTABLE else t, n_acc, n_rej, n_conj, status)
+    info[0] = t_first if status == UNSTABLE else t
+    info[1] = n_acc
+    info[2] = n_rej
+    info[3] = n_conj
+    return status
 
 
 @_jit
@@ -583,8 +590,7 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
     """Verdicts (and states at t_nodes if states has rows) for physical points A (k, 3).
 
     scale = (L, L^2, L^2). Points with nu <= chart_tol are not stable (s_first 0). Returns -1,
-    or the index of the first point whose integration failed, or -2 - index for the first
-    point that is not finite in the unit rod's units (as the 3-D kernel's batches).
+    or the index of the first point whose integration failed, or -2 for a non-finite input.
     """
     n_nodes = t_nodes.shape[0]
     a = np.empty(3)
@@ -596,7 +602,7 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
         for i in range(3):
             a[i] = A[p, i] * scale[i]
             if not np.isfinite(a[i]):
-                return -2 - p
+                return -2
         nu = np.sqrt((a[0] * k) ** 2 + (a[2] * k) ** 2)
         if nu <= chart_tol:
             stable[p] = False

@@ -158,9 +158,9 @@ class Rod:
                 raise InvalidInputError(f"`a` must be an array of 6 numbers, got {A!r}") from None
             r = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
                                  VERDICT_ATOL, SCREEN_RTOL)
-            if r == _k.STABLE or r == _k.UNSTABLE:
-                return r == _k.STABLE
-            if r == _k.NOT_FINITE:
+            if r >= 0:
+                return r == 1
+            if r == -2:
                 as_chart_points(arr)  # raises with the offending entry
             raise IntegrationError(f"integration failed for a = {arr.tolist()}")
         stable, _ = self.stability(A)
@@ -252,7 +252,7 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st)
+                              pose_atol(rtol), verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
