@@ -14,7 +14,7 @@ State vector ``y`` (length ``NY = 90``)::
     y[78:87]  R  (3x3, row-major)                  rotation of q(t), eq. (25)
     y[87:90]  p  (3,)                              position of q(t), eq. (25)
 
-The pose block is integrated only when asked (``with_pose``); the verdict does not need it.
+The pose block is integrated only when asked (``OPT_POSE``); the verdict does not need it.
 
 Integrator: Dormand-Prince 5(4) with its 4th-order dense output (the tableau of
 ``scipy.integrate.RK45``), error control on the whole state, written out for numba.
