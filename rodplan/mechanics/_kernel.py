@@ -108,7 +108,7 @@ M_PD = 1  # W_0 positive definite, det P of one sign: no conjugate point possibl
 M_SCREEN = 2  # det J's sign only; early exit on a change; else redo from the checkpoint
 M_COUNT = 3  # the full count with multiplicity
 
-# Normalised det(P - r J) below this is singular to working precision (positive-definite mode).
+# Normalised det P below this is singular to working precision (positive-definite mode).
 PROXY_MIN = 1e-12
 # While counting, a step is retried smaller if the plane of the orthonormal frame (J; P) turns
 # by more than this in it (_plane_turn, a bound on the sines of its principal angles): it
@@ -131,7 +131,6 @@ ANGLE_SAFETY = 1.25
 SCREEN_COND_MIN = 1e-2
 # Renormalise the columns of (M; J) when one grows past this (see _renormalize).
 RENORM_MAX = 1e3
-# References r of R = r I for the shear of the momentum: P - r J.
 
 # Dormand-Prince 5(4) (as scipy.integrate.RK45).
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
@@ -481,30 +480,29 @@ def _col_norms(Jm, Pm):
 
 
 @_jit
-def _proxy_signed(Jm, Pm, r, vol, W):
-    """det(P - r J) / (vol (1 + r^2)^3), vol the product of the frame's column norms.
+def _proxy_signed(Pm, vol, W):
+    """det P / vol, vol the product of the frame's column norms.
 
-    Zero means P - r J is singular (to working precision); the sign is what the bookkeeping
-    uses: a single pole of W_r flips it.
+    Zero means P is singular (to working precision); the sign is what the bookkeeping uses: a
+    single pole of W_0 = J P^-1 flips it.
     """
     for i in range(6):
         for j in range(6):
-            W[i, j] = Pm[i, j] - r * Jm[i, j]
+            W[i, j] = Pm[i, j]
     d = _lu_det(W, 6)
     if vol <= 0.0 or not np.isfinite(vol):
         return 0.0
-    c = 1.0 + r * r
-    return d / (vol * c * c * c)
+    return d / vol
 
 
 @_jit
-def _q_positive_definite(Jm, Pm, r, W):
-    """Is Q_r = (P - r J)^T J positive definite (n_-(Q_r) = 0)? Cholesky after scaling."""
+def _q_positive_definite(Jm, Pm, W):
+    """Is Q_0 = P^T J positive definite (n_-(Q_0) = 0)? Cholesky after scaling."""
     for i in range(6):
         for j in range(i, 6):
             s = 0.0
             for k in range(6):
-                s += (Pm[k, i] - r * Jm[k, i]) * Jm[k, j] + (Pm[k, j] - r * Jm[k, j]) * Jm[k, i]
+                s += Pm[k, i] * Jm[k, j] + Pm[k, j] * Jm[k, i]
             W[i, j] = 0.5 * s
             W[j, i] = 0.5 * s
     for i in range(6):
@@ -999,7 +997,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     mode = M_TRUSTED
     s_j = 1  # sign of det J at the last step point
     v_old = 1.0  # column-norm volume of the frame at the last step point
-    p_old = 1.0  # normalised det(P - r J) there
+    p_old = 1.0  # normalised det P there
     t_ck = 0.0
     h_ck = 0.0
     kout_ck = 0
@@ -1109,16 +1107,16 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 # the last point of the stretch: n_0 = 0 and det J > 0 there (theory)
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+                p_old = _proxy_signed(Po, v_old, W)
                 mode = M_PD
                 first = True
             else:
                 first = False
             if mode == M_PD:
                 v_new = _col_norms(Jm, Pm)
-                p_new = _proxy_signed(Jm, Pm, 0.0, v_new, W)
+                p_new = _proxy_signed(Pm, v_new, W)
                 if (p_old * p_new > 0.0 and min(abs(p_old), abs(p_new)) >= PROXY_MIN
-                        and _q_positive_definite(Jm, Pm, 0.0, W)):
+                        and _q_positive_definite(Jm, Pm, W)):
                     # W_0 stays positive definite and has no pole: no conjugate point
                     s_j = 1 if p_new > 0.0 else -1
                     v_old = v_new
@@ -1128,7 +1126,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                             Jo[i, j] = Jm[i, j]
                             Po[i, j] = Pm[i, j]
                 elif first:
-                    # keep r = 0 (n_0 = 0 is known for it) and shrink the step instead
+                    # keep W_0 (n_0 = 0 is known for it) and shrink the step instead
                     mode = M_TRUSTED
                     h *= 0.5
                     n_rej += 1
@@ -1261,7 +1259,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
             if verdict and mode != M_SCREEN:
                 _frame(y, Jo, Po)
                 v_old = _col_norms(Jo, Po)
-                p_old = _proxy_signed(Jo, Po, 0.0, v_old, W)
+                p_old = _proxy_signed(Po, v_old, W)
         h_now = h
         if err < 1e-10:
             h *= 5.0
