@@ -89,10 +89,14 @@ NY = 90
 NV = 78  # mu, M and J: all that the verdict needs
 I_MU, I_M, I_J, I_R, I_P = 0, 6, 42, 78, 87
 
-# Status codes returned by the kernel.
+# Status codes, the kernel's one encoding (integrate, the verdicts and batches here, and the
+# planar kernel): UNSTABLE also for a point outside the chart (not integrated); NOT_FINITE for
+# a non-finite input. The batches over many points return (status, row): STABLE and -1 if
+# every row was decided, else FAILED or NOT_FINITE and the first row at fault.
 STABLE = 0
 UNSTABLE = 1
 FAILED = 2
+NOT_FINITE = 3
 
 # Kernel options (bit flags).
 OPT_POSE = 1  # integrate q(t) as well
@@ -1325,16 +1329,15 @@ def verdict(a, ci, rtol, atol, screen_rtol, info):
 
 @_jit
 def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
-    """Theorem 7 verdict for each row of A (k, 6): out[k] = 1 stable, 0 unstable or outside
-    the chart (nu <= chart_tol, not integrated; t_first 0), -1 failed."""
+    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
+    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED."""
     info = np.zeros(4)
     for k in range(A.shape[0]):
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
-            out[k] = 0
+            out[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = verdict(A[k], ci, rtol, atol, screen_rtol, info)
-        out[k] = 1 if st == STABLE else (0 if st == UNSTABLE else -1)
+        out[k] = verdict(A[k], ci, rtol, atol, screen_rtol, info)
         t_first[k] = info[0]
 
 
@@ -1342,18 +1345,17 @@ def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
 def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
     """The single-point fast path of Rod.is_stable: chart test, unit scaling and verdict.
 
-    Returns 1 stable, 0 unstable or outside the chart, -1 failed, -2 non-finite input.
+    Returns STABLE, UNSTABLE (also outside the chart), FAILED or NOT_FINITE.
     """
     u = np.empty(6)
     for i in range(6):
         if not np.isfinite(a_phys[i]):
-            return -2
+            return NOT_FINITE
         u[i] = a_phys[i] * scale[i]
     if chart_nu2(u, ci) <= chart_tol * chart_tol:
-        return 0
+        return UNSTABLE
     info = np.zeros(4)
-    st = verdict(u, ci, rtol, atol, screen_rtol, info)
-    return 1 if st == STABLE else (0 if st == UNSTABLE else -1)
+    return verdict(u, ci, rtol, atol, screen_rtol, info)
 
 
 @_jit
@@ -1489,15 +1491,15 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
     the chart test, the verdict, tips and centre lines (scaled back by ``length``).
 
     stable (k,) bool; s_first (k,): first conjugate point's arclength (upper bound of its
-    step), inf if stable, 0 outside the chart. Returns -1, or the index of the first row that
-    is not finite (-2 - index) or whose integration failed (index).
+    step), inf if stable, 0 outside the chart. Returns (STABLE, -1), or (NOT_FINITE, row) for
+    the first row that is not finite, or (FAILED, row) for the first whose integration failed.
     """
     k = A.shape[0]
     U = np.empty((k, 6))
     for r in range(k):
         for i in range(6):
             if not np.isfinite(A[r, i]):
-                return -2 - r
+                return NOT_FINITE, r
             U[r, i] = A[r, i] * scale[i]
     status = np.empty(k, np.int64)
     t_first = np.empty(k)
@@ -1505,7 +1507,7 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
                 positions)
     for r in range(k):
         if status[r] == FAILED:
-            return r
+            return FAILED, r
         stable[r] = status[r] == STABLE
         if stable[r]:
             s_first[r] = np.inf
@@ -1516,7 +1518,7 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
                     positions[r, j, i] *= length
         else:
             s_first[r] = t_first[r] * length  # 0 outside the chart (shape_batch)
-    return -1
+    return STABLE, -1
 
 
 @_jit
@@ -1528,14 +1530,14 @@ def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, st
     for r in range(k):
         for i in range(6):
             if not np.isfinite(A[r, i]):
-                return -2 - r
+                return NOT_FINITE, r
             U[r, i] = A[r, i] * scale[i]
     out = np.empty(k, np.int64)
     t_first = np.empty(k)
     verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
     for r in range(k):
-        if out[r] < 0:
-            return r
-        stable[r] = out[r] == 1
+        if out[r] == FAILED:
+            return FAILED, r
+        stable[r] = out[r] == STABLE
         s_first[r] = np.inf if stable[r] else t_first[r] * length
-    return -1
+    return STABLE, -1

@@ -122,10 +122,12 @@ class PlanarRod:
         s_first = np.empty(k)
         t = self._node_times(max(n_nodes, 1))
         states = np.zeros((k if n_nodes else 0, len(t), _pk.NY))
-        r = _pk.verdict_batch(A, self._to_unit, self._k, CHART_TOL, rtol, rtol * VERDICT_ATOL
-                              / VERDICT_RTOL, t, stable, s_first, states)
-        if r >= 0:
-            raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
+        st, row = _pk.verdict_batch(A, self._to_unit, self._k, CHART_TOL, rtol, rtol * VERDICT_ATOL
+                                    / VERDICT_RTOL, t, stable, s_first, states)
+        if st == _pk.NOT_FINITE:
+            as_planar_points(A)  # raises, naming the non-finite entry
+        if st != _pk.STABLE:
+            raise IntegrationError(f"integration failed for a = {A[row].tolist()}")
         s_first *= self.length
         return stable, s_first, states
 

@@ -65,14 +65,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernel import _A, _B, _E, SCALE_ROT, SCALE_TRANS, _dense, _jit
+from ._kernel import (
+    _A,
+    _B,
+    _E,
+    FAILED,
+    NOT_FINITE,
+    SCALE_ROT,
+    SCALE_TRANS,
+    STABLE,
+    UNSTABLE,
+    _dense,
+    _jit,
+)
 
 NY = 24
 I_MU, I_M, I_J, I_Q = 0, 3, 12, 21
-
-STABLE = 0
-UNSTABLE = 1
-FAILED = 2
 
 OPT_VERDICT = 2  # decide stability, stop at the first conjugate point
 OPT_LOCATE = 4  # locate the first conjugate point by bisection (else report the step end)
@@ -589,8 +597,9 @@ def _locate(y, K, h, k, dr, dt, Phi_new, dmove, t0):
 def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, states):
     """Verdicts (and states at t_nodes if states has rows) for physical points A (k, 3).
 
-    scale = (L, L^2, L^2). Points with nu <= chart_tol are not stable (s_first 0). Returns -1,
-    or the index of the first point whose integration failed, or -2 for a non-finite input.
+    scale = (L, L^2, L^2). Points with nu <= chart_tol are not stable (s_first 0). Returns
+    (STABLE, -1), or (FAILED, row) for the first point whose integration failed, or
+    (NOT_FINITE, row) for the first non-finite one (the 3-D kernel's status codes).
     """
     n_nodes = t_nodes.shape[0]
     a = np.empty(3)
@@ -602,7 +611,7 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
         for i in range(3):
             a[i] = A[p, i] * scale[i]
             if not np.isfinite(a[i]):
-                return -2
+                return NOT_FINITE, p
         nu = np.sqrt((a[0] * k) ** 2 + (a[2] * k) ** 2)
         if nu <= chart_tol:
             stable[p] = False
@@ -617,11 +626,11 @@ def verdict_batch(A, scale, k, chart_tol, rtol, atol, t_nodes, stable, s_first, 
             st = integrate(a, k, rtol * tighter, atol * tighter, OPT_VERDICT, t_nodes, yo,
                            y_end, info, conj)
         if st == FAILED:
-            return p
+            return FAILED, p
         stable[p] = st == STABLE
         s_first[p] = np.inf if st == STABLE else info[0]
         if states.shape[0] > 0 and st == STABLE:
             for j in range(n_nodes):
                 for i in range(NY):
                     states[p, j, i] = yo[j, i]
-    return -1
+    return STABLE, -1

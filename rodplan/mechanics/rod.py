@@ -134,16 +134,17 @@ class Rod:
         k = len(A)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
-        r = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
-        self._raise_for(A, r)
+        st, row = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                                     verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
+        self._raise_for(A, st, row)
         return stable, s_first
 
-    def _raise_for(self, A: np.ndarray, r: int) -> None:
-        if r <= -2:
+    def _raise_for(self, A: np.ndarray, st: int, row: int) -> None:
+        """Raise for a batch's (status, row) (module _kernel) that is not (STABLE, -1)."""
+        if st == _k.NOT_FINITE:
             as_chart_points(A)  # raises, naming the non-finite entry
-        if r >= 0:
-            raise IntegrationError(f"integration failed for a = {A[r].tolist()}")
+        if st == _k.FAILED:
+            raise IntegrationError(f"integration failed for a = {A[row].tolist()}")
 
     def is_stable(self, A) -> np.ndarray | bool:
         """Theorem 7 for a (6,) point (bool) or (k, 6) points (bool array); no collision test.
@@ -158,9 +159,9 @@ class Rod:
                 raise InvalidInputError(f"`a` must be an array of 6 numbers, got {A!r}") from None
             r = _k.is_stable_one(arr, self._ci, self._to_unit, CHART_TOL, VERDICT_RTOL,
                                  VERDICT_ATOL, SCREEN_RTOL)
-            if r >= 0:
-                return r == 1
-            if r == -2:
+            if r == _k.STABLE or r == _k.UNSTABLE:
+                return r == _k.STABLE
+            if r == _k.NOT_FINITE:
                 as_chart_points(arr)  # raises with the offending entry
             raise IntegrationError(f"integration failed for a = {arr.tolist()}")
         stable, _ = self.stability(A)
@@ -350,10 +351,10 @@ class Rod:
         s_first = np.empty(k)
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
-        r = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                               verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, stable,
-                               s_first, tips, pos)
-        self._raise_for(A, r)
+        st, row = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                                     verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes,
+                                     stable, s_first, tips, pos)
+        self._raise_for(A, st, row)
         return stable, s_first, tips, pos
 
 
