@@ -66,7 +66,7 @@ with their multiplicity, not by the sign of det J alone:
   positive definite (a Cholesky test) and pole-free, no conjugate point is possible (M_PD).
   Counting starts only at the first pole, long after round-off in the tiny entries of J has
   stopped mattering.
-* Screening. A verdict runs in two passes (``verdict``): first a loose pass (OPT_SCREEN_ONLY,
+* Screening. A verdict runs in two passes (``two_pass``): first a loose pass (OPT_SCREEN_ONLY,
   tolerance ``screen_rtol``, no pose) that, past the first pole, follows only the sign of
   det J (M_SCREEN), compared only at points where J is well conditioned (pivot ratio
   >= SCREEN_COND_MIN). A sign change between two such points proves a conjugate point and ends
@@ -84,6 +84,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from ..tolerances import VERDICT_ATOL_RATIO
 
 NY = 90
 NV = 78  # mu, M and J: all that the verdict needs
@@ -1308,23 +1310,37 @@ def chart_nu2_batch(U, ci, out):
 
 
 @_jit
-def verdict(a, ci, rtol, atol, screen_rtol, info):
+def two_pass(a, ci, rtol, atol, screen_rtol, opts, t_out, out_lo, out_hi, y_end, y_out, info):
     """Theorem 7 for one unit-rod chart point, in two passes; returns STABLE, UNSTABLE, FAILED.
+    The one place of this policy (verdict, shape_batch, tip_jacobian_batch).
 
-    Pass 1 screens at the loose ``screen_rtol`` without the pose: a sign change of det J
-    proves a conjugate point (unstable). Otherwise pass 2 decides with the full count at rtol,
-    so a stable verdict always comes from the accurate count with multiplicity.
+    Pass 1 (skipped if ``screen_rtol <= 0``) screens at the loose ``screen_rtol`` (atol
+    ``screen_rtol * VERDICT_ATOL_RATIO``) without the pose: a sign change of det J proves a
+    conjugate point (unstable). Otherwise pass 2 decides with the full count at rtol, atol,
+    with the extra ``opts`` (OPT_POSE) and the dense output of ``integrate``, so a stable
+    verdict always comes from the accurate count with multiplicity.
     info[0] receives the first conjugate point's t (upper bound of its step) if unstable.
     """
     no_conj = np.empty(0)
+    st = STABLE
+    if screen_rtol > 0.0:
+        t_none = np.empty(0)
+        y_none = np.empty((0, 1))
+        st = integrate(a, ci, screen_rtol, screen_rtol * VERDICT_ATOL_RATIO,
+                       OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info, no_conj)
+    if st == UNSTABLE:
+        return UNSTABLE
+    return integrate(a, ci, rtol, atol, opts | OPT_VERDICT, t_out, out_lo, out_hi, y_end, y_out,
+                     info, no_conj)
+
+
+@_jit
+def verdict(a, ci, rtol, atol, screen_rtol, info):
+    """Theorem 7 for one unit-rod chart point (``two_pass`` without the pose)."""
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    st = integrate(a, ci, screen_rtol, screen_rtol * 1e-3, OPT_VERDICT | OPT_SCREEN_ONLY,
-                   t_out, 0, 1, y_end, y_out, info, no_conj)
-    if st == UNSTABLE:
-        return UNSTABLE
-    return integrate(a, ci, rtol, atol, OPT_VERDICT, t_out, 0, 1, y_end, y_out, info, no_conj)
+    return two_pass(a, ci, rtol, atol, screen_rtol, 0, t_out, 0, 1, y_end, y_out, info)
 
 
 @_jit
@@ -1389,13 +1405,10 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
     conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
-    no_conj = np.empty(0)
     y_end = np.empty(NY)
     info = np.zeros(4)
     m = t_nodes.shape[0]
     buf = np.empty((m, 3))
-    t_none = np.empty(0)
-    y_none = np.empty((0, 1))
     for k in range(A.shape[0]):
         for i in range(4):
             for j in range(4):
@@ -1405,14 +1418,8 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
             status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
-        st = STABLE
-        if screen_rtol > 0.0:
-            st = integrate(A[k], ci, screen_rtol, screen_rtol * 1e-3,
-                           OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info,
-                           no_conj)
-        if st != UNSTABLE:
-            st = integrate(A[k], ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_nodes, I_P, I_P + 3,
-                           y_end, buf, info, no_conj)
+        st = two_pass(A[k], ci, rtol, atol, screen_rtol, OPT_POSE, t_nodes, I_P, I_P + 3,
+                      y_end, buf, info)
         status[k] = st
         t_first[k] = info[0]
         if st == STABLE:
@@ -1437,10 +1444,12 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tips, jac, status):
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
+                       jac, status):
     """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
-    (Newton, continuation), with the verdict or (``verdict`` False) without it: unit scaling
-    (a * scale), the chart test, the integration, and the tips and J scaled back.
+    (Newton, continuation), with the verdict (``two_pass``, screened at ``screen_rtol``) or
+    (``verdict`` False) without it: unit scaling (a * scale), the chart test, the integration,
+    and the tips and J scaled back.
 
     status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
     verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
@@ -1465,11 +1474,8 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, verdict, tip
             status[k] = UNSTABLE
             continue
         if verdict:
-            st = integrate(u, ci, 1e-3, 1e-6, OPT_VERDICT | OPT_SCREEN_ONLY, t_out, 0, 1,
-                           y_end, y_out, info, no_conj)
-            if st != UNSTABLE:
-                st = integrate(u, ci, rtol, atol, OPT_POSE | OPT_VERDICT, t_out, 0, 1, y_end,
-                               y_out, info, no_conj)
+            st = two_pass(u, ci, rtol, atol, screen_rtol, OPT_POSE, t_out, 0, 1, y_end, y_out,
+                          info)
         else:
             st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
                            no_conj)

@@ -253,7 +253,7 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), verdict, T, J, st)
+                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
