@@ -138,8 +138,8 @@ SCREEN_COND_MIN = 1e-2
 # Renormalise the columns of (M; J) when one grows past this (see _renormalize).
 RENORM_MAX = 1e3
 
-# Dormand-Prince 5(4) (as scipy.integrate.RK45).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+# Dormand-Prince 5(4) (as scipy.integrate.RK45), the one tableau of both kernels: stages _A,
+# weights _B, error weights _E, dense output _P (no nodes c: the equations are autonomous).
 _A = np.array(
     [
         [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -1015,12 +1015,12 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
     n_rec = 0
 
     max_steps = 200000
-    a10 = 1 / 5
-    a20, a21 = 3 / 40, 9 / 40
-    a30, a31, a32 = 44 / 45, -56 / 15, 32 / 9
-    a40, a41, a42, a43 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-    a50, a51, a52, a53, a54 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-    b0, b2, b3, b4, b5 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+    a10 = _A[1, 0]
+    a20, a21 = _A[2, 0], _A[2, 1]
+    a30, a31, a32 = _A[3, 0], _A[3, 1], _A[3, 2]
+    a40, a41, a42, a43 = _A[4, 0], _A[4, 1], _A[4, 2], _A[4, 3]
+    a50, a51, a52, a53, a54 = _A[5, 0], _A[5, 1], _A[5, 2], _A[5, 3], _A[5, 4]
+    b0, b2, b3, b4, b5 = _B[0], _B[2], _B[3], _B[4], _B[5]
     e0, e2, e3, e4, e5, e6 = _E[0], _E[2], _E[3], _E[4], _E[5], _E[6]
     while True:
         if t >= 1.0:
