@@ -925,6 +925,31 @@ def _locate_sign(y, K, h, s_start, ytmp, Jt, W):
 
 
 @_jit
+def _failed(info, t, n_acc, n_rej):
+    """integrate's FAILED, with info = (where it stopped, accepted and rejected steps)."""
+    info[0] = t
+    info[1] = n_acc
+    info[2] = n_rej
+    return FAILED
+
+
+@_jit
+def _copy_checkpoint(n, y, k0, Jo, Po, Racc, y2, k02, Jo2, Po2, Racc2):
+    """(y[:n], k0[:n], Jo, Po, Racc) -> (y2, k02, Jo2, Po2, Racc2): the screening pass's
+    checkpoint, kept or restored (copies only)."""
+    for i in range(n):
+        y2[i] = y[i]
+        k02[i] = k0[i]
+    for i in range(6):
+        for j in range(6):
+            Jo2[i, j] = Jo[i, j]
+            Po2[i, j] = Po[i, j]
+    for i in range(6):
+        for j in range(6):
+            Racc2[i, j] = Racc[i, j]
+
+
+@_jit
 def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info, conj_out):
     """Integrate the unit rod from mu(0) = a over t in [0, 1].
 
@@ -1031,29 +1056,17 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                 t = t_ck
                 h = h_ck
                 k_out = kout_ck
-                for i in range(n):
-                    y[i] = y_ck[i]
-                    K[0, i] = k0_ck[i]
-                for i in range(6):
-                    for j in range(6):
-                        Jo[i, j] = Jo_ck[i, j]
-                        Po[i, j] = Po_ck[i, j]
+                _copy_checkpoint(n, y_ck, k0_ck, Jo_ck, Po_ck, Racc_ck, y, K[0], Jo, Po, Racc)
                 v_old = v_ck
                 p_old = p_ck
                 s_j = s_ck
-                for i in range(6):
-                    for j in range(6):
-                        Racc[i, j] = Racc_ck[i, j]
                 _renormalize(y, K[0], Racc, True, dsc, sY, sR, sT, sJ, sP)
                 _frame_scaled(y, Jo, Po, dsc)
                 s_ref_ok = False
                 continue
             break
         if n_acc + n_rej > max_steps:
-            info[0] = t
-            info[1] = n_acc
-            info[2] = n_rej
-            return FAILED
+            return _failed(info, t, n_acc, n_rej)
         if t + h > 1.0:
             h = 1.0 - t
         for i in range(n):
@@ -1089,10 +1102,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
         err = np.sqrt(err / n)
         if not np.isfinite(err):
             if h < 1e-12:
-                info[0] = t
-                info[1] = n_acc
-                info[2] = n_rej
-                return FAILED
+                return _failed(info, t, n_acc, n_rej)
             h *= 0.25
             n_rej += 1
             continue
@@ -1143,16 +1153,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                     t_ck = t
                     h_ck = h
                     kout_ck = k_out
-                    for i in range(n):
-                        y_ck[i] = y[i]
-                        k0_ck[i] = K[0, i]
-                    for i in range(6):
-                        for j in range(6):
-                            Jo_ck[i, j] = Jo[i, j]
-                            Po_ck[i, j] = Po[i, j]
-                    for i in range(6):
-                        for j in range(6):
-                            Racc_ck[i, j] = Racc[i, j]
+                    _copy_checkpoint(n, y, K[0], Jo, Po, Racc, y_ck, k0_ck, Jo_ck, Po_ck, Racc_ck)
                     v_ck = v_old
                     p_ck = p_old
                     s_ck = s_j
@@ -1206,10 +1207,7 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
                         h *= max(0.2, 0.8 * ROT_MAX / rot)
                         n_rej += 1
                         continue
-                    info[0] = t
-                    info[1] = n_acc
-                    info[2] = n_rej
-                    return FAILED
+                    return _failed(info, t, n_acc, n_rej)
                 if far:
                     # the plane cannot reach the vertical in this step: no conjugate point
                     n_start = 0
