@@ -188,6 +188,8 @@ def same_array(x: np.ndarray, y: np.ndarray) -> bool:
 
 
 def compare(a: dict, b: dict) -> list[str]:
+    from rodplan.atomic import MANIFEST  # the plan directory's manifest of its files' hashes
+
     diffs = []
     pa, pb = np.load(a["points"]), np.load(b["points"])
     if set(pa.files) != set(pb.files):
@@ -230,6 +232,13 @@ def compare(a: dict, b: dict) -> list[str]:
                     for t in PATH_KEYS:
                         j.get("problem", {}).pop(t, None)
                 ok = ja == jb
+            elif f == MANIFEST:
+                # the written files' hashes; summary.json's holds its timings (compared above
+                # without them)
+                ma, mb = (json.load(open(p)) for p in (x, y))
+                for m in (ma, mb):
+                    m.get("files", {}).pop("summary.json", None)
+                ok = ma == mb
             elif f.endswith(".npz"):
                 za, zb = np.load(x), np.load(y)
                 ok = set(za.files) == set(zb.files) and all(
