@@ -35,6 +35,8 @@ from .lie import body_residual, hat3, line_coordinates, se3_inverse
 from .mechanics import Rod
 from .tolerances import (
     B_GOAL_TOL,
+    NEWTON_COARSE_RTOL,
+    NEWTON_COARSE_UNTIL,
     NEWTON_TOL,
     TIP_JACOBIAN_RTOL,
     VERDICT_RTOL,
@@ -228,6 +230,143 @@ def _dense_check(tipmap, beta, s, alpha, slopes, check_batch, resolution, tol) -
             if out is None or not bool(np.asarray(check_batch(out[0][None, :])[0])[0]):
                 return k + 1
     return -1
+
+
+def _correct_batch(rod: Rod, rtol: float, P: np.ndarray, targets, tol: float,
+                   max_iter: int = 8):
+    """:func:`_correct` for k points at once (one kernel call per iteration for the points not
+    yet done): Newton's corrector on tip(a_i) = targets[i] from P[i], without the verdict,
+    the body residual halving at every iteration; while a point's residual is above
+    ``NEWTON_COARSE_UNTIL`` its tip and J(1) are integrated at ``NEWTON_COARSE_RTOL`` (if
+    looser than ``rtol``). Returns (A (k, 6), converged (k,), J (k, 6, 6) at A at ``rtol``, NaN
+    where not converged)."""
+    L = rod.length
+    A = np.array(P, dtype=float)
+    k = len(A)
+    prev = np.full(k, np.inf)
+    active = np.ones(k, bool)
+    done = np.zeros(k, bool)
+    coarse = np.full(k, NEWTON_COARSE_RTOL > rtol)
+    J_out = np.full((k, 6, 6), np.nan)
+    for it in range(max_iter + 1):
+        idx = np.flatnonzero(active)
+        if not len(idx):
+            break
+        ok = np.zeros(len(idx), bool)
+        T = np.empty((len(idx), 4, 4))
+        J = np.empty((len(idx), 6, 6))
+        for c, rt in ((True, NEWTON_COARSE_RTOL), (False, rtol)):
+            m = coarse[idx] == c
+            if m.any():
+                ok[m], T[m], J[m] = rod.tip_and_jacobian(A[idx[m]], rt, verdict=False)
+        R = np.zeros((len(idx), 6))
+        step = np.zeros(len(idx), bool)
+        for n, i in enumerate(idx):
+            if not ok[n]:
+                active[i] = False
+                continue
+            r = body_residual(targets[i], T[n])
+            nr = float(np.sqrt(r[:3] @ r[:3] + (r[3:] @ r[3:]) / (L * L)))
+            if coarse[i] and nr < NEWTON_COARSE_UNTIL:
+                # this step, then the rest at rtol (whose residuals halve from the next one)
+                coarse[i], nr = False, np.inf
+            elif nr < tol:
+                done[i], active[i], J_out[i] = True, False, J[n]
+                continue
+            elif nr > 0.5 * prev[i] or it == max_iter:
+                active[i] = False
+                continue
+            prev[i] = nr
+            R[n], step[n] = r, True
+        if step.any():
+            Js, Rs = J[step], R[step]
+            good = np.abs(np.linalg.det(Js)) > 0
+            sel = idx[step]
+            active[sel[~good]] = False
+            try:
+                A[sel[good]] -= np.linalg.solve(Js[good], Rs[good][:, :, None])[:, :, 0]
+            except np.linalg.LinAlgError:  # numerically singular: these points stop here
+                active[sel] = False
+    return A, done, J_out
+
+
+#: rounds of :func:`fill_alpha` before the gaps left are handed back
+FILL_ROUNDS = 6
+
+
+def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
+               rtol: float = TIP_JACOBIAN_RTOL, tol: float = NEWTON_TOL):
+    """Points of alpha inserted between the continuation's points, in batches, until
+    consecutive points are at most ``resolution`` apart (where it can).
+
+    beta, xi: the straight line in B and its body velocity (:func:`b_line`); s, alpha: the
+    continuation's points (stable, tip(alpha[k]) = beta(s[k]), one sign of det J(1)).
+
+    Each round, in every gap longer than ``resolution`` (chord or slope times step, as
+    :func:`_dense_check` measures it), n - 1 points evenly spaced in s, n = ceil(that length /
+    resolution) (doubled for a gap each time one of its points was rejected), are predicted by
+    the cubic Hermite interpolant of the gap's ends and their slopes alpha' = J(1)^-1 xi(s), and
+    corrected together onto tip(a) = beta(s) (:func:`_correct_batch`, no verdict). A point is
+    accepted as ``b_connect`` accepts a step: converged, moved by the corrector at most half
+    its distance to the nearer end of its gap, det J(1) of the same sign as at the
+    continuation's points (a point across a fold is another branch). Stability is not decided
+    here: the caller tests every inserted point with FREECONF.
+
+    Returns (s (n,), alpha (n, 6), inserted (n,) bool, J (n, 6, 6) at the points, or None if
+    J(1) could not be evaluated at the continuation's points); gaps still longer than
+    ``resolution`` after ``FILL_ROUNDS`` rounds are left to the caller.
+    """
+    S = np.asarray(s, dtype=float).copy()
+    A = np.asarray(alpha, dtype=float).copy()
+    ok, _, J = rod.tip_and_jacobian(A, rtol, verdict=False)
+    if not ok.all():
+        return S, A, np.zeros(len(S), bool), None
+    sign0 = np.sign(np.linalg.det(J[0]))
+    ins = np.zeros(len(S), bool)
+    try:
+        D = np.stack([np.linalg.solve(J[k], xi(S[k])) for k in range(len(S))])
+    except np.linalg.LinAlgError:
+        return S, A, ins, J
+    fails: dict[float, int] = {}
+    for _ in range(FILL_ROUNDS):
+        gaps = np.flatnonzero(np.linalg.norm(np.diff(A, axis=0), axis=1) > resolution)
+        if not len(gaps):
+            break
+        preds, targets, s_new, owner = [], [], [], []
+        for k in gaps:
+            h = S[k + 1] - S[k]
+            est = max(np.linalg.norm(A[k + 1] - A[k]), h * np.linalg.norm(D[k]),
+                      h * np.linalg.norm(D[k + 1]))
+            n = math.ceil(est / resolution) * 2 ** fails.get(float(S[k]), 0)
+            tau = np.arange(1, n) / n
+            preds.append(_hermite(A[k], D[k], A[k + 1], D[k + 1], h, tau))
+            s_new.append(S[k] + tau * h)
+            owner.append(np.full(n - 1, k))
+        P, s_new, owner = np.vstack(preds), np.concatenate(s_new), np.concatenate(owner)
+        targets = [beta(x) for x in s_new]
+        C, conv, Jc = _correct_batch(rod, rtol, P, targets, tol)
+        near = np.minimum(np.linalg.norm(P - A[owner], axis=1),
+                          np.linalg.norm(P - A[owner + 1], axis=1))
+        good = conv & (np.linalg.norm(C - P, axis=1) <= 0.5 * near + 1e-9 * (
+            1 + np.linalg.norm(P, axis=1)))
+        for i in np.flatnonzero(good):
+            good[i] = np.sign(np.linalg.det(Jc[i])) == sign0
+        for k in np.unique(owner[~good]):
+            fails[float(S[k])] = fails.get(float(S[k]), 0) + 1
+        if not good.any():
+            continue
+        try:
+            Dn = np.stack([np.linalg.solve(Jc[i], xi(s_new[i])) for i in np.flatnonzero(good)])
+        except np.linalg.LinAlgError:
+            break
+        S = np.concatenate([S, s_new[good]])
+        order = np.argsort(S, kind="stable")
+        S = S[order]
+        A = np.vstack([A, C[good]])[order]
+        J = np.concatenate([J, Jc[good]])[order]
+        D = np.vstack([D, Dn])[order]
+        ins = np.concatenate([ins, np.ones(int(good.sum()), bool)])[order]
+    return S, A, ins, J
 
 
 def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import checks
-from .connect import A_RESOLUTION, b_connect, b_line, line_points, newton_tip
+from .connect import A_RESOLUTION, b_connect, b_line, fill_alpha, line_points, newton_tip
 from .connect import default_resolution as default_resolution
 from .errors import InvalidInputError
 from .freeconf import FreeConf
@@ -205,7 +205,8 @@ class BEdge:
     connected: B-connected (every point valid, alpha(1) = a1). s (m,): the continuation
     parameter of each point, from 0; alpha (m, 6): the points, alpha[0] = a0, and
     alpha[-1] = a1 exactly when connected; when not connected the points end at the last valid
-    one. reason: "connected" or why not.
+    one (refined to the resolution only when the last valid point was asked for,
+    ``need_last``; else the continuation's own points). reason: "connected" or why not.
     """
 
     connected: bool
@@ -220,15 +221,19 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
     beta, xi: the straight line in B and its body velocity (``connect.b_line``); s, alpha: the
     continuation's points (stable, tip(alpha[k]) = beta(s[k])).
 
-    Between two of the continuation's points it steps from the left one with the Euler
-    predictor and Newton's corrector (accepted as ``b_connect`` accepts a step), a step of 1/n
-    of the interval left, n = ceil(gap / resolution), shortened while the point reached is
-    farther than ``resolution`` from the last.
+    First in batches (``connect.fill_alpha``: Hermite predictors corrected together, no
+    verdict; the caller tests the inserted points with FREECONF). In a gap still longer than
+    ``resolution`` after that, it steps from the left point with the Euler predictor and
+    Newton's corrector (accepted as ``b_connect`` accepts a step), a step of 1/n of the
+    interval left, n = ceil(gap / resolution), shortened while the point reached is farther
+    than ``resolution`` from the last.
 
     Returns (s (n,), alpha (n, 6), inserted (n,) bool, error): error is "" or why the
     refinement stopped; the points then end at the last one reached.
     """
-    _, _, J = rod.tip_and_jacobian(alpha)
+    s, alpha, fresh, J = fill_alpha(rod, beta, xi, s, alpha, resolution)
+    if J is None:
+        _, _, J = rod.tip_and_jacobian(alpha)
     out_s, out_a, inserted = [float(s[0])], [alpha[0].copy()], [False]
     budget = REFINE_MAX_POINTS
 
@@ -268,7 +273,7 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
             inserted.append(True)
         out_s.append(sr)
         out_a.append(ar.copy())
-        inserted.append(False)
+        inserted.append(bool(fresh[k + 1]))
     return done()
 
 
@@ -292,6 +297,8 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge
         r = b_connect(rod, a0, a1, valid=valid)
     except InvalidInputError as e:  # an end point FREECONF accepts is unstable at rtol 1e-9
         return BEdge(False, s0, A0, str(e))
+    if not r.connected and not need_last:  # nobody asks for its points
+        return BEdge(False, r.s, r.alpha, r.reason)
     _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
     s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution)
@@ -349,6 +356,12 @@ class StraightLineInA:
         return float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
 
 
+#: the planner's B-edges are at most this many resolutions long in the chart (longer ones are
+#: not tried: a B-connection's success falls and its cost grows with its length; measured in
+#: scripts/bench_b_edges.py); planners with a ``range`` get it as their default range
+B_MAX_EDGE: float | None = 60.0
+
+
 class StraightLineInB:
     """Local connection B: the straight line in B, the rod following (module docstring)."""
 
@@ -357,6 +370,8 @@ class StraightLineInB:
 
     def check_motion(self, checker: Checker, rod: Rod, a0, a1, need_last: bool):
         checker.motions += 1
+        if B_MAX_EDGE is not None and np.linalg.norm(a1 - a0) > B_MAX_EDGE * checker.resolution:
+            return False, a0, 0.0  # not tried (B_MAX_EDGE)
         e = b_edge(checker, rod, a0, a1, need_last=need_last)
         checker.valid_motions += e.connected
         return e.connected, (None if e.connected else e.alpha[-1]), float(e.s[-1])

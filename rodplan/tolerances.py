@@ -65,6 +65,12 @@ STRAIN_RTOL = 1e-8
 #: body residual at which Newton's method on tip(a) = b stops (so tip(alpha(s)) = beta(s) to
 #: this accuracy at every point of a B-connection)
 NEWTON_TOL = 1e-10
+#: Newton's corrector of the B-connection's inserted points (``connect.fill_alpha``) iterates
+#: with tips and J(1) at this looser tolerance (about 4x cheaper) while the body residual is
+#: above NEWTON_COARSE_UNTIL, then at TIP_JACOBIAN_RTOL to NEWTON_TOL: far above the coarse
+#: integration's own error (~1e-7), a step with it is as good a Newton step
+NEWTON_COARSE_RTOL = 1e-6
+NEWTON_COARSE_UNTIL = 1e-5
 #: alpha(1) must equal a_goal to this (relative to max(1, |a_goal|)) for a B-connection; other
 #: equilibria with the goal's tip are isolated (Theorem 8) and miss by far more
 B_GOAL_TOL = 1e-6

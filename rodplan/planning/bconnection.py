@@ -11,6 +11,7 @@ used with B.
 from __future__ import annotations
 
 from ..mechanics import Rod
+from .. import motion
 from ..motion import (
     LOCAL_CONNECTIONS,
     REFINE_DS_MIN,
@@ -25,7 +26,29 @@ from .space import PLAIN, Chart
 from .validity import LocalMotion
 
 __all__ = ["REFINE_DS_MIN", "REFINE_MAX_POINTS", "BConnectionMotion", "BEdge", "b_edge",
-           "densify_b", "refine"]
+           "b_range", "densify_b", "refine", "set_b_range"]
+
+
+def b_range(checker: Checker, chart: Chart) -> float | None:
+    """The planner's range for B-edges, in its coordinates y = w a: ``motion.B_MAX_EDGE``
+    resolutions times min(w), so that an edge of that length in y is at most
+    ``B_MAX_EDGE`` resolutions long in the chart (the longest the B motion check tries)."""
+    if motion.B_MAX_EDGE is None:
+        return None
+    return float(motion.B_MAX_EDGE * checker.resolution * chart.w.min())
+
+
+def set_b_range(planner, name: str, params: dict, run) -> None:
+    """With local connection B (``run``: the plan's ``solve._Run``): a planner with a
+    ``range`` parameter the user did not set gets :func:`b_range` (OMPL's default, a fifth of
+    the space's extent, proposes edges the B motion check does not try)."""
+    from .registry import param_names, set_params
+
+    if run.local_connection != "B":
+        return
+    r = b_range(run.checker, run.chart)
+    if r is not None and "range" not in params and "range" in param_names(planner):
+        set_params(planner, name, {"range": r})
 
 
 class BConnectionMotion(LocalMotion):

@@ -46,6 +46,7 @@ from ..problem import Problem
 from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
+from .bconnection import set_b_range
 from .goal import PoseGoalRegion
 from .metric import chart_scale
 from .registry import VALID_MILESTONES, make_planner, set_params
@@ -292,6 +293,7 @@ class _Run:
             set_params(planner, planner_name, dict(params))
         else:
             planner = make_planner(planner_name, self.si, params)
+        set_b_range(planner, planner_name, params, self)
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds)
         try:
