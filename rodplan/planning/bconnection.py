@@ -10,8 +10,8 @@ used with B.
 
 from __future__ import annotations
 
-from ..mechanics import Rod
 from .. import motion
+from ..mechanics import Rod
 from ..motion import (
     LOCAL_CONNECTIONS,
     REFINE_DS_MIN,
