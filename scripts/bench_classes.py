@@ -25,6 +25,8 @@ def main(argv=None) -> None:
     ap.add_argument("dirs", nargs="*")
     ap.add_argument("--planners", default="PRM,LazyPRM,RRTConnect")
     ap.add_argument("--time", type=float, default=10.0)
+    ap.add_argument("--problems", type=int, default=None,
+                    help="the first N problem files of each class (default: all)")
     ap.add_argument("--csv", default="classes.csv")
     ap.add_argument("--metric", default="stable", choices=("stable", "chart"))
     ap.add_argument("--no-query-bias", action="store_true")
@@ -48,7 +50,7 @@ def main(argv=None) -> None:
         if new:
             w.writeheader()
         for d in args.dirs:
-            paths = sorted(glob.glob(os.path.join(d, "*.yaml")))
+            paths = sorted(glob.glob(os.path.join(d, "*.yaml")))[:args.problems]
             for r in pc.run_problems(paths, planners, args.time, metric=args.metric,
                                      progress=lambda m: print(m, file=sys.stderr, flush=True)):
                 w.writerow(r)

@@ -248,3 +248,95 @@ def test_figure1_with_b_needs_at_least_three_edges(figure1):
         assert len(r.waypoints) >= 4
     else:
         assert r.message
+
+
+def test_fill_alpha_points_lie_on_alpha_at_the_resolution(figure1):
+    """The batched insertion (coarse-then-fine Newton): every inserted point has tip =
+    beta(s) to 1e-8 by Rod.tip at the accurate tolerance (an integration independent of the
+    corrector's), spacing at most the resolution, s increasing, det J(1) of one sign."""
+    from rodplan.connect import fill_alpha
+
+    rod = figure1.rod
+    a0, a1 = figure1.start, figure1.start + 1.7 * HOP
+    r = b_connect_points(rod, a0, a1)
+    _, _, _, beta, xi = b_line(rod.tip(a0), rod.tip(a1))
+    s, A, ins, J = fill_alpha(rod, beta, xi, r.s, r.alpha, 0.1)
+    assert ins.sum() >= 10 and not ins[0] and not ins[-1]
+    assert np.all(np.diff(s) > 0) and np.array_equal(A[~ins], r.alpha)
+    assert np.linalg.norm(np.diff(A, axis=0), axis=1).max() <= 0.1
+    T = rod.tip(A[ins])
+    assert max(np.abs(T[k] - beta(x)).max() for k, x in enumerate(s[ins])) < 1e-8
+    assert len(set(np.sign(np.linalg.det(J)))) == 1
+
+
+def b_connect_points(rod, a0, a1):
+    from rodplan.connect import b_connect
+
+    r = b_connect(rod, a0, a1)
+    assert r.connected, r.reason
+    return r
+
+
+def test_b_edges_longer_than_the_bound_are_not_tried(figure1):
+    from rodplan.motion import B_MAX_EDGE
+
+    res = default_resolution(figure1.rod)
+    checker = Checker(figure1.freeconf, res)
+    space, mv = _motion_validator(figure1, checker)
+    a0 = figure1.start
+    d = HOP / np.linalg.norm(HOP)
+    s1, s2 = _states(space, a0, a0 + 1.01 * B_MAX_EDGE * res * d)
+    assert mv.checkMotion(s1(), s2()) is False
+    assert checker.checks == 0 and checker.motions == 1  # no state of it was checked
+
+
+def test_b_planners_range_is_the_b_bound(hop):
+    """With B, RRTConnect's default range is B_MAX_EDGE resolutions times min(w) (an edge of
+    that length in y is at most B_MAX_EDGE resolutions long in the chart); a range the user
+    gives is kept; with A the range is left to OMPL (0 until setup)."""
+    from rodplan.motion import B_MAX_EDGE
+    from rodplan.planning import solve
+    from rodplan.planning.bconnection import set_b_range
+    from rodplan.planning.registry import make_planner
+
+    def range_of(problem, params):
+        run = solve._Run(problem, default_resolution(problem.rod), np.random.default_rng(0),
+                         None, None, True, "RRTConnect")
+        planner = make_planner("RRTConnect", run.si, params)
+        set_b_range(planner, "RRTConnect", params, run)
+        return float(planner.params()["range"].getValue()), run
+
+    r, run = range_of(hop, {})
+    assert r == pytest.approx(B_MAX_EDGE * run.checker.resolution * run.chart.w.min())
+    assert range_of(hop, {"range": 3.5})[0] == 3.5
+    assert range_of(hop.replace(local_connection="A"), {})[0] == 0.0  # OMPL's, at setup
+
+
+class _Band(_Fence):
+    """FREECONF with a band of invalid axial forces: a4 in (lo, hi)."""
+
+    def __init__(self, freeconf, lo, hi):
+        super().__init__(freeconf, np.inf)
+        self.lo, self.hi = lo, hi
+
+    def check_batch(self, A, screen=True):
+        ok, tips = self.fc.check_batch(A)
+        a4 = np.asarray(A)[:, 3]
+        return ok & ~((a4 > self.lo) & (a4 < self.hi)), tips
+
+
+def test_unconnected_b_edge_is_not_refined(figure1):
+    """An edge through a band of invalid states (its ends valid) that the continuation itself
+    meets: without need_last its points are the continuation's own, farther apart than the
+    resolution (nothing inserted: no caller uses them); with need_last they are refined to the
+    resolution and end before the band."""
+    a0 = figure1.start
+    a1 = a0 + 1.7 * HOP  # a4 grows by about 5 along alpha, in steps of about 0.1
+    band = _Band(figure1.freeconf, a0[3] + 1.0, a0[3] + 2.0)
+    fast = b_edge(Checker(band, 0.1), figure1.rod, a0, a1)
+    full = b_edge(Checker(band, 0.1), figure1.rod, a0, a1, need_last=True)
+    assert not fast.connected and not full.connected
+    assert fast.reason.startswith("invalid at s") and len(fast.alpha) >= 2
+    assert np.linalg.norm(np.diff(fast.alpha, axis=0), axis=1).max() > 0.1
+    assert np.linalg.norm(np.diff(full.alpha, axis=0), axis=1).max() <= 0.1
+    assert band.check_batch(full.alpha)[0].all() and full.alpha[-1][3] <= a0[3] + 1.0
