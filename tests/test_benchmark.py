@@ -218,3 +218,27 @@ def test_benchmark_checks_its_arguments_before_running(figure1, kw, message):
     with pytest.raises(InvalidInputError) as e:
         benchmark(figure1, ["PRM"], args.pop("runs"), **args)
     assert str(e.value) == message
+
+
+def test_benchmark_of_a_class_directory(tmp_path, capsys):
+    """``rodplan benchmark DIR`` on a class of scripts/make_planning_classes.py: one run per
+    planner and problem, the table and DIR/runs.csv; options it has no use for are bad input."""
+    from rodplan.problem_classes import class_name, write_class
+
+    name = class_name((1.0, 1.0, 1.0), "near", "free", 0.0, "A")
+    (path,) = write_class(name, 3, 1, str(tmp_path))
+    out = tmp_path / "o"
+    assert main(["benchmark", os.path.dirname(path), "--planners", "LazyPRM,RRTConnect",
+                 "--out", str(out), "--quiet"]) == 0
+    rows = list(csv.DictReader(open(out / "runs.csv")))
+    assert [(r["class"], r["problem"], r["planner"]) for r in rows] == [
+        (name, "p00.yaml", "LazyPRM"), (name, "p00.yaml", "RRTConnect")]
+    assert all(r["solved"] == "True" for r in rows)  # a near pair without obstacles
+    assert f"| {name} | 1 |" in capsys.readouterr().out
+    for argv in (["--runs", "2"], ["--processes", "2"], ["--resume"]):
+        assert main(["benchmark", os.path.dirname(path), *argv, "--out",
+                     str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"rodplan: {argv[0]}: not used with a directory") and \
+            err.count("\n") == 1
+        assert not os.path.exists(tmp_path / "x")

@@ -26,12 +26,17 @@ FILES = ("benchmark.log", "summary.csv", "benchmark.png")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    common.add_problem_argument(p)
+    p.add_argument("problem", metavar="PROBLEM.yaml",
+                   help="problem file (YAML; see the README's section Problem files), or a "
+                        "directory of problem files (a class of "
+                        "scripts/make_planning_classes.py): then one run per planner and "
+                        "problem, with the file's seed, and the success, median time and state "
+                        "checks per planner (DIR/runs.csv)")
     p.add_argument("--planners", metavar="P1,P2,...", default=",".join(DEFAULT_PLANNERS),
                    help="OMPL geometric planners, comma-separated (default: %(default)s); the "
                         "file's planner.params apply to the file's planner.name")
-    p.add_argument("--runs", metavar="N", default=str(DEFAULT_RUNS),
-                   help="runs per planner (default: %(default)s)")
+    p.add_argument("--runs", metavar="N", default=None,
+                   help=f"runs per planner (default: {DEFAULT_RUNS}; not with a directory)")
     common.add_planning_options(
         p, time="time limit per run (default: the file's planner.time_limit)",
         seed="random seed of every planner's runs (default: the file's seed, else 0)",
@@ -64,12 +69,12 @@ def run(args: argparse.Namespace) -> int:
     from ..planning.solve import check_resolution
 
     planners = parse_planners(args.planners)
-    runs = option(args.runs, "--runs", checks.integer, int, low=1)
+    if os.path.isdir(args.problem):
+        return run_class(args, planners)
+    runs = option(args.runs or str(DEFAULT_RUNS), "--runs", checks.integer, int, low=1)
     time_limit = option(args.time, "--time", checks.time_limit)
     seed = option(args.seed, "--seed", checks.seed, int)
     resolution = option(args.resolution, "--resolution", checks.number)
-    if os.path.isdir(args.problem):
-        return run_class(args, planners, time_limit)
     problem = common.load_problem(args.problem, args.quiet)
     stem = os.path.splitext(os.path.basename(args.problem))[0]
     out = args.out or os.path.join("out", f"{stem}-benchmark")
@@ -100,9 +105,17 @@ def run(args: argparse.Namespace) -> int:
 
 
 
-def run_class(args: argparse.Namespace, planners: list[str], time_limit: float | None) -> int:
+#: options of one problem's benchmark that a directory's (one run per problem) has no use for
+NOT_WITH_A_DIRECTORY = (("runs", "--runs"), ("processes", "--processes"),
+                        ("cluster", "--cluster"), ("resume", "--resume"),
+                        ("no_simplify", "--no-simplify"))
+
+
+def run_class(args: argparse.Namespace, planners: list[str]) -> int:
     """A directory of problem files (a class of scripts/make_planning_classes.py): one run per
-    planner and problem, success within the time limit and median time per planner."""
+    planner and problem (the file's seed unless --seed; never simplified), success within the
+    time limit (--time, else the first file's planner.time_limit) and median time per
+    planner."""
     import csv
     import glob
     import io
@@ -110,15 +123,28 @@ def run_class(args: argparse.Namespace, planners: list[str], time_limit: float |
     from .. import problem_classes as pc
     from ..atomic import check_output_dir, write_set
     from ..export import _write_text
+    from ..planning.solve import check_resolution
 
+    for key, flag in NOT_WITH_A_DIRECTORY:
+        if getattr(args, key, None):
+            raise InvalidInputError(f"{flag}: not used with a directory of problem files "
+                                    f"({args.problem}: one run per planner and problem)")
     paths = sorted(glob.glob(os.path.join(args.problem, "*.yaml")))
     if not paths:
         raise InvalidInputError(f"{args.problem}: no problem files (*.yaml) in the directory")
-    limit = time_limit if time_limit is not None else 10.0
+    first = common.load_problem(paths[0], True)
+    limit = option(args.time, "--time", checks.time_limit)
+    if limit is None:
+        limit = first.time_limit
+    seed = option(args.seed, "--seed", checks.seed, int)
+    resolution = option(args.resolution, "--resolution", checks.number)
+    check_resolution(first, resolution, "--resolution")
     name = os.path.basename(os.path.normpath(args.problem))
     out = args.out or os.path.join("out", f"{name}-benchmark")
     check_output_dir(out)
-    rows = list(pc.run_problems(paths, planners, limit, progress=common.Progress(args.quiet)))
+    kw = {k: v for k, v in (("seed", seed), ("resolution", resolution)) if v is not None}
+    rows = list(pc.run_problems(paths, planners, limit, progress=common.Progress(args.quiet),
+                                **kw))
     buf = io.StringIO()
     w = csv.DictWriter(buf, list(rows[0]))
     w.writeheader()
