@@ -18,9 +18,12 @@ OMPL; :mod:`rodplan.planning` wraps these in OMPL's classes.
   (:func:`rodplan.connect.b_connect`), held to the same resolution as an A-connection
   (:func:`b_edge`): a' itself must be valid (tested first, or last when the last valid point
   is asked for); ``b_connect`` tests FREECONF at every continuation point it accepts; points
-  of alpha are inserted between its points (:func:`refine`: the same Euler predictor with
-  J(1) and Newton corrector, from the left point of each gap) until consecutive points are at
-  most ``resolution`` apart, and the inserted points are tested in one batch. The edge's
+  of alpha are inserted between its points (:func:`refine`: in batches by
+  ``connect.fill_alpha``, Hermite predictors corrected together onto tip = beta(s); in a gap
+  they leave, the Euler predictor with J(1) and Newton's corrector from its left point) until
+  consecutive points are at most ``resolution`` apart, and the inserted points are tested in
+  one batch (an edge that does not connect is not refined unless its last valid point is
+  asked for). Edges longer than ``B_MAX_EDGE`` resolutions are not tried. The edge's
   points are the dense path of the edge: every one of them was tested, and
   tip(alpha(s)) = beta(s) holds at each to Newton's tolerance (1e-10). The last valid point is
   the last valid point of alpha before the first failure, with its s; the motion from a to it
