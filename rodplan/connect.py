@@ -290,8 +290,11 @@ def _correct_batch(rod: Rod, rtol: float, P: np.ndarray, targets, tol: float,
     return A, done, J_out
 
 
-#: rounds of :func:`fill_alpha` before the gaps left are handed back
+#: rounds of :func:`fill_alpha` before the gaps left are handed back; a gap in which points
+#: were rejected FILL_MAX_FAILS times is handed back at once (doubling its points again and
+#: again cost one B-edge 13 s of CPU; the stepping of ``motion.refine`` takes it)
 FILL_ROUNDS = 6
+FILL_MAX_FAILS = 2
 
 
 def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
@@ -303,8 +306,8 @@ def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
     continuation's points (stable, tip(alpha[k]) = beta(s[k]), one sign of det J(1)).
 
     Each round, in every gap longer than ``resolution`` (chord or slope times step, as
-    :func:`_dense_check` measures it), n - 1 points evenly spaced in s, n = ceil(that length /
-    resolution) (doubled for a gap each time one of its points was rejected), are predicted by
+    :func:`_dense_check` measures it, at most twice the chord), n - 1 points evenly spaced in
+    s, n = ceil(that length / resolution) (doubled for a gap each time one of its points was rejected), are predicted by
     the cubic Hermite interpolant of the gap's ends and their slopes alpha' = J(1)^-1 xi(s), and
     corrected together onto tip(a) = beta(s) (:func:`_correct_batch`, no verdict). A point is
     accepted as ``b_connect`` accepts a step: converged, moved by the corrector at most half
@@ -329,14 +332,19 @@ def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
         return S, A, ins, J
     fails: dict[float, int] = {}
     for _ in range(FILL_ROUNDS):
-        gaps = np.flatnonzero(np.linalg.norm(np.diff(A, axis=0), axis=1) > resolution)
-        if not len(gaps):
+        gaps = [k for k in np.flatnonzero(np.linalg.norm(np.diff(A, axis=0), axis=1)
+                                          > resolution)
+                if fails.get(float(S[k]), 0) < FILL_MAX_FAILS]
+        if not gaps:
             break
         preds, targets, s_new, owner = [], [], [], []
         for k in gaps:
             h = S[k + 1] - S[k]
-            est = max(np.linalg.norm(A[k + 1] - A[k]), h * np.linalg.norm(D[k]),
-                      h * np.linalg.norm(D[k + 1]))
+            chord = np.linalg.norm(A[k + 1] - A[k])
+            # the slopes' length, at most twice the chord (a slope blown up near a fold
+            # once asked for 527 points in a gap of 20 chart units; later rounds add more)
+            est = min(max(chord, h * np.linalg.norm(D[k]), h * np.linalg.norm(D[k + 1])),
+                      2.0 * chord)
             n = math.ceil(est / resolution) * 2 ** fails.get(float(S[k]), 0)
             tau = np.arange(1, n) / n
             preds.append(_hermite(A[k], D[k], A[k + 1], D[k + 1], h, tau))

@@ -45,7 +45,7 @@ def _timed_b_edge(checker, rod, a0, a1, need_last=False):
     t0 = time.perf_counter()
     e = _b_edge(checker, rod, a0, a1, need_last)
     B_EDGES.append((time.perf_counter() - t0, float(np.linalg.norm(a1 - a0)), e.connected,
-                    e.reason, len(e.alpha)))
+                    e.reason, len(e.alpha), np.array(a0), np.array(a1)))
     return e
 
 
@@ -85,7 +85,8 @@ def main(argv=None) -> None:
         print(f"B edges: {len(T)}, {T.sum():.2f} s in all, median {np.median(T):.3f} s; "
               "the five slowest (s, length, connected, reason, points):")
         for b in sorted(B_EDGES, key=lambda b: -b[0])[:5]:
-            print(f"  {b[0]:.2f} s, {b[1]:.1f}, {b[2]}, {b[3][:60]}, {b[4]}")
+            print(f"  {b[0]:.2f} s, {b[1]:.1f}, {b[2]}, {b[3][:60]}, {b[4]}; a0 = "
+                  f"{b[5].tolist()}, a1 = {b[6].tolist()}")
     planner = made[-1]
     A, rows, cols, starts, goals = planner_data(run, planner)
     n = len(A)
