@@ -39,23 +39,31 @@ def vee6(X: np.ndarray) -> np.ndarray:
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation -> (..., 3) rotation vector w*theta with theta in [0, pi]."""
+    """(..., 3, 3) rotation -> (..., 3) rotation vector w*theta with theta in [0, pi]: the
+    closed form of :func:`so3_log_one` on every row at once (scipy's ``Rotation`` costs ~8 ms
+    per call of a few rows, most of a Newton step), scipy only near theta = pi."""
     R = np.asarray(R, dtype=float)
-    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))
+    F = R.reshape(-1, 3, 3)
+    c = 0.5 * (F[:, 0, 0] + F[:, 1, 1] + F[:, 2, 2] - 1.0)
+    v = 0.5 * np.stack([F[:, 2, 1] - F[:, 1, 2], F[:, 0, 2] - F[:, 2, 0],
+                        F[:, 1, 0] - F[:, 0, 1]], axis=1)
+    small = c > 1.0 - 1e-8
+    far = c < -0.99
+    mid = ~small & ~far
+    out = np.empty_like(v)
+    out[small] = v[small] * (1.0 + np.sum(v[small] ** 2, axis=1) / 6.0)[:, None]
+    theta = np.arccos(c[mid])
+    out[mid] = v[mid] * (theta / np.sin(theta))[:, None]
+    if np.any(far):
+        out[far] = Rotation.from_matrix(F[far]).as_rotvec()
+    return out.reshape(R.shape[:-2] + (3,))
 
 
 def so3_log_one(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of one (3, 3) rotation, fast for inner loops (Newton's method): a closed
+    """Rotation vector of one (3, 3) rotation (Newton's inner loops): :func:`so3_log`'s closed
     form, w theta = theta / (2 sin theta) vee(R - R^T), with its series near theta = 0 and
-    :func:`so3_log` near theta = pi (where the closed form loses accuracy)."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if c > 1.0 - 1e-8:  # theta < ~1.4e-4: theta / sin(theta) = 1 + theta^2 / 6 + ...
-        return v * (1.0 + (v @ v) / 6.0)
-    if c < -0.99:
-        return Rotation.from_matrix(R).as_rotvec()
-    theta = np.arccos(c)
-    return v * (theta / np.sin(theta))
+    scipy near theta = pi (where the closed form loses accuracy)."""
+    return so3_log(R)
 
 
 def body_residual(target: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -71,7 +79,7 @@ def body_residual(target: np.ndarray, T: np.ndarray) -> np.ndarray:
         return np.concatenate([so3_log_one(Rt @ T[:3, :3]), Rt @ (T[:3, 3] - target[:3, 3])])
     RE = np.einsum("ij,kjl->kil", Rt, T[:, :3, :3])
     pE = np.einsum("ij,kj->ki", Rt, T[:, :3, 3] - target[:3, 3])
-    return np.concatenate([Rotation.from_matrix(RE).as_rotvec(), pE], axis=1)
+    return np.concatenate([so3_log(RE), pE], axis=1)
 
 
 def se3_inverse(T: np.ndarray) -> np.ndarray:

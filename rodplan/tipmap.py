@@ -33,14 +33,14 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import InvalidInputError
+from .lie import body_residual
+from .mechanics.equilibria_at_tip import rigid_pose
+from .tolerances import MERGE_TOL, TIP_TOL
 
-#: every answer: |r(a)| <= TIP_TOL (rotation vector [rad] and position [length] together)
-TIP_TOL = 1e-8
-#: two answers closer than MERGE_TOL * max(1, |a|) in the chart are one
-MERGE_TOL = 1e-6
+__all__ = ["MERGE_TOL", "TIP_TOL", "TipMap", "UnreachableError", "body_residual", "check_pose",
+           "default_box", "equilibria_at", "iter_equilibria", "pose_distance", "tip_map"]
 #: stable samples in the map
 MAP_SIZE = 3000
 #: Newton runs per query (starts taken from the map, nearest tips first)
@@ -202,24 +202,10 @@ def pose_distance(b1, b2, length: float = 1.0) -> np.ndarray | float:
     return float(d) if np.ndim(d) == 0 else d
 
 
-def body_residual(target: np.ndarray, tips: np.ndarray) -> np.ndarray:
-    """(k, 6) r = (rotation vector of R_E, p_E) with E = target^-1 tip, for tips (k, 4, 4)."""
-    Rt = target[:3, :3].T
-    RE = np.einsum("ij,kjl->kil", Rt, tips[:, :3, :3])
-    pE = np.einsum("ij,kj->ki", Rt, tips[:, :3, 3] - target[:3, 3])
-    return np.concatenate([Rotation.from_matrix(RE).as_rotvec(), pE], axis=1)
-
-
 def check_pose(rod, tip) -> np.ndarray:
     """The (4, 4) pose as a float array; InvalidInputError if it is not a rigid transform,
     UnreachableError if its position is not nearer to the base than the rod is long."""
-    b = np.asarray(tip, dtype=float)
-    if b.shape != (4, 4) or not np.all(np.isfinite(b)):
-        raise InvalidInputError(f"`tip` must be a finite (4, 4) pose, got shape {b.shape}")
-    R = b[:3, :3]
-    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-8) and np.linalg.det(R) > 0
-            and np.allclose(b[3], [0, 0, 0, 1])):
-        raise InvalidInputError("`tip` must be a rigid transform (rotation block orthonormal)")
+    b = rigid_pose(tip)
     d = float(np.linalg.norm(b[:3, 3]))
     if d >= rod.length:
         raise UnreachableError(
@@ -268,12 +254,21 @@ class _Runs:
         self.fine = np.zeros(0, bool)
         self.age = np.zeros(0, int)
         self.err0 = np.zeros(0)
+        self.src = np.zeros(0, int)
         self.evaluations = 0
+        self.fine_evaluations = 0
+        self.verdicts = 0
 
     def __len__(self) -> int:
         return len(self.A)
 
     def _eval(self, A: np.ndarray, fine: np.ndarray):
+        """Tips and J(1) without the stability verdict (its conjugate-point count is most of
+        the cost); ok where integrated, in the chart and det J(1) > 0. Every stable point has
+        det J(1) > 0 (Theorem 7: det J(t) keeps the sign it has near t = 0 on (0, 1]; 3000 of
+        3000 map samples), about half of the unstable ones do not; a run that stays there
+        stays on its sheet unless it crosses the stable set's boundary twice in one step. The
+        answers get the full verdict (:meth:`verified`)."""
         k = len(A)
         st = np.zeros(k, bool)
         T = np.full((k, 4, 4), np.nan)
@@ -282,20 +277,24 @@ class _Runs:
             sel = fine == flag
             if np.any(sel):
                 s_, T_, J_ = self.rod.tip_and_jacobian(A[sel], rtol=FINE_RTOL if flag
-                                                       else COARSE_RTOL)
+                                                       else COARSE_RTOL, verdict=False)
                 st[sel], T[sel], J[sel] = s_, T_, J_
+        if np.any(st):
+            st[st] = np.linalg.det(J[st]) > 0.0
         self.evaluations += k
+        self.fine_evaluations += int(np.sum(fine))
         r = np.full((k, 6), np.inf)
         if np.any(st):
             r[st] = body_residual(self.target, T[st])
         return st, T, J, r, np.linalg.norm(r, axis=1)
 
     def _keep(self, keep: np.ndarray) -> None:
-        for name in ("A", "T", "J", "r", "err", "lam", "fine", "age", "err0"):
+        for name in ("A", "T", "J", "r", "err", "lam", "fine", "age", "err0", "src"):
             setattr(self, name, getattr(self, name)[keep])
 
-    def _append(self, A, T, J, r, err, fine) -> None:
+    def _append(self, A, T, J, r, err, fine, src) -> None:
         k = len(A)
+        self.src = np.concatenate([self.src, src])
         self.A = np.vstack([self.A, A])
         self.T = np.concatenate([self.T, T])
         self.J = np.concatenate([self.J, J])
@@ -306,12 +305,18 @@ class _Runs:
         self.age = np.concatenate([self.age, np.zeros(k, int)])
         self.err0 = np.concatenate([self.err0, err])
 
-    def add(self, A0: np.ndarray) -> None:
-        """Start runs from the rows of A0 (those not stable are dropped)."""
+    def add(self, A0: np.ndarray, src: np.ndarray, T=None, J=None) -> None:
+        """Start runs from the rows of A0 (numbered ``src``; those not stable are dropped),
+        with their tips T and J(1) at ``COARSE_RTOL`` if known (the map's)."""
         A0 = np.asarray(A0, dtype=float).reshape(-1, 6)
         fine = np.zeros(len(A0), bool)
-        st, T, J, r, err = self._eval(A0, fine)
-        self._append(A0[st], T[st], J[st], r[st], err[st], fine[st])
+        if T is None:
+            st, T, J, r, err = self._eval(A0, fine)
+        else:
+            st = np.ones(len(A0), bool)
+            r = body_residual(self.target, T)
+            err = np.linalg.norm(r, axis=1)
+        self._append(A0[st], T[st], J[st], r[st], err[st], fine[st], src[st])
 
     def step(self) -> None:
         """One damped Gauss-Newton step of every run not yet converged; runs close enough
@@ -373,11 +378,21 @@ class _Runs:
             kept[i] = keep[i]
         self._keep(keep)
 
-    def pop_converged(self) -> np.ndarray:
+    def pop_converged(self) -> tuple[np.ndarray, np.ndarray]:
+        """The converged runs' points and start numbers, taken out."""
         c = self.converged
-        out = self.A[c].copy()
+        out, src = self.A[c].copy(), self.src[c].copy()
         self._keep(~c)
-        return out
+        return out, src
+
+    def verified(self, A: np.ndarray) -> np.ndarray:
+        """(k,) bool: the rows of A (k, 6) that are stable (Theorem 7 at ``FINE_RTOL``, the
+        kernel's verdict with the full count) with |r| <= TIP_TOL at that tolerance."""
+        st, T, _ = self.rod.tip_and_jacobian(A, rtol=FINE_RTOL)
+        self.verdicts += len(A)
+        if np.any(st):
+            st[st] = np.linalg.norm(body_residual(self.target, T[st]), axis=1) <= TIP_TOL
+        return st
 
 
 def iter_equilibria(rod, tip, *, box=None, starts: int = MAX_STARTS, random_starts: int = 0,
@@ -404,11 +419,15 @@ def iter_equilibria(rod, tip, *, box=None, starts: int = MAX_STARTS, random_star
     b_n = b.copy()
     b_n[:3, 3] /= rod.length
     m = tip_map(unit, box_n, map_size)
-    S = m.A[start_order(m, b_n, 1.0)[:starts]]
+    order = start_order(m, b_n, 1.0)[:starts]
+    # the starts: map samples (with their tips and J(1)), then random stable points
+    S, ST, SJ = m.A[order], m.tips[order], m.jacobians[order]
     if random_starts > 0 and rng is None:
         rng = np.random.default_rng()
     runs = _Runs(unit, b_n)
     found: list[np.ndarray] = []
+    found_from: list[int] = []  # the number of the start each answer came from
+    rejected: list[np.ndarray] = []  # converged, but unstable (or off the tip) by the verdict
     i, it, drawn = 0, 0, 0
     try:
         while True:
@@ -419,25 +438,35 @@ def iter_equilibria(rod, tip, *, box=None, starts: int = MAX_STARTS, random_star
                 X = rng.uniform(-m.box, m.box, size=(4096, 6))
                 X = X[unit.is_stable(X)][: random_starts - drawn]
                 drawn += len(X)  # (stable points drawn: the random starts)
-                S = np.vstack([S[i:], X])
-                i = 0
+                S, ST, SJ = np.vstack([S, X]), None, None
                 continue
             if len(runs) < width and i < len(S):
-                n = width - len(runs)
-                runs.add(S[i:i + n])
+                n = min(width - len(runs), len(S) - i)
+                runs.add(S[i:i + n], np.arange(i, i + n),
+                         *((ST[i:i + n], SJ[i:i + n]) if ST is not None and i + n <= len(ST)
+                           else (None, None)))
                 i += n
             if not len(runs):
                 return
             runs.step()
             it += 1
-            for a in runs.pop_converged():
-                if _is_new(a, found):
-                    found.append(a)
-                    yield rod.from_unit(a[None] * k)[0]
-            runs.prune(found, m.box)
+            C, src = runs.pop_converged()
+            new = [j for j in range(len(C)) if _is_new(C[j], found + rejected)]
+            if new:
+                ok = runs.verified(C[new])
+                for j, o in zip(new, ok, strict=True):
+                    if not o:
+                        rejected.append(C[j])
+                    elif _is_new(C[j], found):
+                        found.append(C[j])
+                        found_from.append(int(src[j]))
+                        yield rod.from_unit(C[j][None] * k)[0]
+            runs.prune(found + rejected, m.box)
     finally:
         if stats is not None:
-            stats.update(evaluations=runs.evaluations, iterations=it, random_starts=drawn)
+            stats.update(evaluations=runs.evaluations, fine_evaluations=runs.fine_evaluations,
+                         verdicts=runs.verdicts, iterations=it, random_starts=drawn,
+                         found_from=found_from)
 
 
 def equilibria_at(rod, tip, count: int = 8, rng=None, box=None, *, starts: int = MAX_STARTS,

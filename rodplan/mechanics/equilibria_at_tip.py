@@ -24,7 +24,7 @@ from ..errors import InvalidInputError
 from ..lie import body_residual
 from ..tolerances import ACCURATE_RTOL, MERGE_TOL, TIP_TOL, paper_box
 
-__all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_at"]
+__all__ = ["MERGE_TOL", "TIP_TOL", "body_residual", "default_box", "equilibria_at", "rigid_pose"]
 #: starts drawn per round, and the most rounds tried
 STARTS_PER_ROUND = 48
 MAX_ROUNDS = 4
@@ -35,6 +35,19 @@ def default_box(rod) -> np.ndarray:
     """(6,) half widths of the start box: the paper's |m| <= 2 pi, |f| <= 100 for the unit rod
     of stiffness 1, scaled to the rod (m ~ c / L, f ~ c / L^2)."""
     return paper_box(float(np.max(rod.stiffness)), rod.length)
+
+
+def rigid_pose(tip) -> np.ndarray:
+    """The tip pose as a float (4, 4) array; InvalidInputError unless it is a finite rigid
+    transform (rotation block orthonormal to 1e-8, last row (0, 0, 0, 1))."""
+    b = np.asarray(tip, dtype=float)
+    if b.shape != (4, 4) or not np.all(np.isfinite(b)):
+        raise InvalidInputError(f"`tip` must be a finite (4, 4) pose, got shape {b.shape}")
+    R = b[:3, :3]
+    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-8) and np.linalg.det(R) > 0
+            and np.allclose(b[3], [0, 0, 0, 1])):
+        raise InvalidInputError("`tip` must be a rigid transform (rotation block orthonormal)")
+    return b
 
 
 def _stable_starts(rod, box, rng, n, max_draws=200_000) -> np.ndarray:
@@ -104,13 +117,7 @@ def equilibria_at(rod, tip, count: int = 8, rng=None, box=None) -> np.ndarray:
     Returns:
         (k, 6) chart points, k <= count, sorted by their elastic energy.
     """
-    b = np.asarray(tip, dtype=float)
-    if b.shape != (4, 4) or not np.all(np.isfinite(b)):
-        raise InvalidInputError(f"`tip` must be a finite (4, 4) pose, got shape {b.shape}")
-    R = b[:3, :3]
-    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-8) and np.linalg.det(R) > 0
-            and np.allclose(b[3], [0, 0, 0, 1])):
-        raise InvalidInputError("`tip` must be a rigid transform (rotation block orthonormal)")
+    b = rigid_pose(tip)
     count = int(count)
     if count < 1:
         raise InvalidInputError(f"`count` must be >= 1, got {count}")
