@@ -265,10 +265,21 @@ def frame_indices(out: PlanOutput, count: int) -> np.ndarray:
     return idx
 
 
-def storyboard(out: PlanOutput, path: str, rows: int = 3, cols: int = 4) -> str:
+def storyboard(out: PlanOutput, path: str, rows: int | None = None,
+               cols: int | None = None) -> str:
     """A grid of frames along the path, written to ``path`` (PNG), whole or not at all: the
     via points in frames of their own, base and gripper labelled, the gripper's path dashed
-    (a planar rod's plan: drawn in 2-D by plots_planar)."""
+    (a planar rod's plan: drawn in 2-D by plots_planar). Default layout: 3 x 4 frames; with
+    via points, one row of 4 frames per leg, each row starting at its start or via point, and
+    the goal alone in the last row (as the paper's Fig. 8: six equilibria in frames a, e, i,
+    m, q and u)."""
+    count = None
+    if rows is None and cols is None:
+        legs = len(key_rows(out)) - 1
+        rows, cols = (legs + 1, 4) if legs >= 2 else (3, 4)
+        count = 4 * legs + 1 if legs >= 2 else None
+    rows, cols = rows or 3, cols or 4
+    count = count or rows * cols
     if out.planar:
         from .plots_planar import storyboard as storyboard_2d
 
@@ -277,7 +288,7 @@ def storyboard(out: PlanOutput, path: str, rows: int = 3, cols: int = 4) -> str:
     centre, half = _scene_limits(out)
     fig = plt.figure(figsize=(3.2 * cols, 3.1 * rows))
     labels = dict(key_rows(out))
-    for i, k in enumerate(frame_indices(out, rows * cols)):
+    for i, k in enumerate(frame_indices(out, count)):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
         draw_state(ax, out, int(k), centre, half, labels=i == 0)
         tag = f"{labels[int(k)]}, " if int(k) in labels else ""

@@ -2,29 +2,33 @@
 """Search for the paper's Fig. 8: one gripper pose, six (or more) stable, self-collision-free
 equilibria, each consecutive pair joined by a single straight line in the chart A.
 
-The rod and box are the paper's (c = (1, 1, 1), length 1, |m| <= 2 pi, |f| <= 100) with the
-self-collision radius of configs/figure8.yaml (0.01); no obstacle.
+The rod is the paper's (c = (1, 1, 1), length 1) with the self-collision radius of the other
+configs (0.01), no obstacle; the sampling box is the paper's (|m| <= 2 pi, |f| <= 100) times
+``--box-scale``.
 
-1. Candidate poses: the tips of the tip map's samples (``rodplan.tipmap.tip_map``), ranked by
-   how many map samples, in distinct clusters of the chart, have a tip within ``--radius``
-   (:func:`rodplan.tipmap.pose_distance`) of it: a pose with many stable preimages has many
-   map samples with tips near it, on different sheets. The order among equal scores is the
-   seeded shuffle of ``--seed``.
-2. For each pose b: ``rodplan.tipmap.equilibria_at(rod, b, count=--count, rng, starts=--starts,
-   random_starts=--random-starts)`` (every answer stable by Theorem 7 with the full count at
-   the accurate tolerance and |tip error| <= 1e-8), kept if ``state_verdict`` accepts it (box,
-   FREECONF: chart, stability, self-collision; Theorem 7 again at the recheck tolerance).
+1. Candidate poses: the tips of the tip map's samples of that box (``rodplan.tipmap.tip_map``)
+   in a seeded random order (``--rank random``), or ranked by how many map samples, in
+   distinct clusters of the chart, have a tip within ``--radius`` of it (``--rank density``).
+2. For each pose b: every equilibrium ``rodplan.tipmap.equilibria_at`` finds (``--starts`` map
+   starts, ``--random-starts`` random ones; each stable by Theorem 7 with the full count at the
+   accurate tolerance, |tip error| <= 1e-8), kept if ``state_verdict`` accepts it (inside the
+   box; FREECONF: chart, stability, self-collision; Theorem 7 again at the recheck tolerance).
 3. The graph whose edges are the pairs joined by a valid straight line, by the planner's own
-   motion check (``rodplan.motion.Checker.motion`` at the default resolution of the problem);
-   its longest simple path (exhaustive search, stopped at ``--max-chain``).
+   motion check (``rodplan.motion.Checker.motion`` at the problem's default resolution); its
+   longest simple path (exhaustive search, stopped at ``--max-chain``).
 4. A chain of at least ``--want`` equilibria is confirmed at the finer resolution
    ``--reference`` (``rodplan.connect.a_connected``, both ends included); an edge that fails
    there is dropped and 3. repeated.
+5. Local search: from a pose with at least ``--climb-from`` valid equilibria, ``--climb``
+   random nearby poses (rotation and translation ~ N(0, ``--climb-step``^2) per axis), moving
+   to each one that has no fewer.
 
 Prints one JSON line per pose tried and the best chain; ``--write FILE`` writes it as a
 problem file (start, via points, goal = the chain), ``--json FILE`` the whole record::
 
-    python scripts/find_figure8.py --seed 0 --poses 60 --write configs/figure8.yaml
+    python scripts/find_figure8.py --seed 1 --box-scale 1.5 --stop --write configs/figure8.yaml
+
+Exit status 0 when a chain of ``--want`` was found, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -48,15 +52,15 @@ from rodplan.tolerances import PAPER_FORCE_MAX, PAPER_MOMENT_MAX
 RADIUS = 0.01
 
 
-def make_problem() -> Problem:
+def make_problem(scale: float = 1.0) -> Problem:
+    """The paper's rod with RADIUS and the paper's box scaled by ``scale``."""
     rod = Rod((1.0, 1.0, 1.0), RADIUS, 1.0)
-    return Problem(rod=rod, moment_max=PAPER_MOMENT_MAX, force_max=PAPER_FORCE_MAX,
-                   start=np.zeros(6), goal=np.zeros(6))
+    return Problem(rod=rod, moment_max=scale * PAPER_MOMENT_MAX,
+                   force_max=scale * PAPER_FORCE_MAX, start=np.zeros(6), goal=np.zeros(6))
 
 
-def ranked_poses(rod: Rod, radius: float, link: float, rng) -> tuple[np.ndarray, np.ndarray]:
-    """(order, score): the map's samples ranked by their score (module docstring, 1.)."""
-    m = tm.tip_map(tm.normalised_rod(rod), tm.default_box(rod))
+def ranked_poses(m, radius: float, link: float, rng) -> tuple[np.ndarray, np.ndarray]:
+    """(order, score): the samples of the map m ranked by their score (module docstring)."""
     n, X = len(m.A), m.A / m.box
     score = np.zeros(n, int)
     for i0 in range(0, n, 100):
@@ -99,7 +103,7 @@ def longest_path(adj: np.ndarray, stop: int) -> list[int]:
 
 def valid_equilibria(p: Problem, b: np.ndarray, starts: int, random_starts: int, rng):
     """The equilibria with tip b that ``state_verdict`` accepts, and all found."""
-    E = tm.equilibria_at(p.rod, b, count=10**6, rng=rng, starts=starts,
+    E = tm.equilibria_at(p.rod, b, count=10**6, rng=rng, box=p.half_widths, starts=starts,
                          random_starts=random_starts)
     return np.array([a for a in E if state_verdict(p, a)[0]]).reshape(-1, 6), len(E)
 
@@ -145,12 +149,12 @@ def search_pose(p: Problem, checker: Checker, b: np.ndarray, args, rng) -> dict:
             "V": V, "order": chain, "confirmed": len(chain) >= args.want}
 
 
-def write_problem(path: str, Z: np.ndarray, notes: list[str]) -> None:
+def write_problem(path: str, p: Problem, Z: np.ndarray, notes: list[str]) -> None:
     fmt = lambda a: "[" + ", ".join(repr(float(x)) for x in a) + "]"  # noqa: E731
     text = "".join(f"# {x}\n" for x in notes) + (
         "rod:\n  stiffness: [1.0, 1.0, 1.0]\n"
         f"  radius: {RADIUS}\n  length: 1.0\n"
-        f"sampling:\n  moment_max: {PAPER_MOMENT_MAX!r}\n  force_max: {PAPER_FORCE_MAX:g}\n"
+        f"sampling:\n  moment_max: {p.moment_max!r}\n  force_max: {p.force_max!r}\n"
         f"start: {fmt(Z[0])}\ngoal:  {fmt(Z[-1])}\nvia:\n"
         + "".join(f"  - {fmt(z)}\n" for z in Z[1:-1])
         + "planner:\n  name: PRM\n  params: {}\n  time_limit: 10\n"
@@ -165,6 +169,8 @@ def write_problem(path: str, Z: np.ndarray, notes: list[str]) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--box-scale", type=float, default=1.0,
+                    help="the sampling box: the paper's (|m| <= 2 pi, |f| <= 100) times this")
     ap.add_argument("--poses", type=int, default=60, help="candidate poses tried at most")
     ap.add_argument("--starts", type=int, default=200, help="map starts per pose")
     ap.add_argument("--random-starts", type=int, default=0, help="random starts per pose")
@@ -184,12 +190,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
-    p = make_problem()
+    p = make_problem(args.box_scale)
     checker = Checker(p.freeconf, default_resolution(p.rod))
-    m = tm.tip_map(tm.normalised_rod(p.rod), tm.default_box(p.rod))
+    m = tm.tip_map(tm.normalised_rod(p.rod), p.half_widths)
     t0 = time.perf_counter()
     if args.rank == "density":
-        order, score = ranked_poses(p.rod, args.radius, args.link, rng)
+        order, score = ranked_poses(m, args.radius, args.link, rng)
         print(json.dumps({"ranked_s": round(time.perf_counter() - t0, 2),
                           "top_scores": score[order[:10]].tolist()}), flush=True)
     else:
@@ -244,7 +250,7 @@ def main(argv=None) -> int:
         d = [f"{np.linalg.norm(Z[k + 1] - Z[k]):.4g}" for k in range(len(Z) - 1)]
         state = ("each consecutive pair joined by one straight line in A"
                  if confirmed else "consecutive pairs joined by straight lines in A")
-        write_problem(args.write, Z, [
+        write_problem(args.write, p, Z, [
             f"The paper's Fig. 8: {len(Z)} distinct stable, self-collision-free equilibria with "
             "one gripper pose,",
             f"{state} (valid at the planner's resolution {checker.resolution:g} and at "

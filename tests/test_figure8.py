@@ -28,9 +28,11 @@ def problem():
 
 
 def test_the_zoo_shares_the_start_gripper_pose(problem):
+    """Six distinct equilibria (the paper's frames a, e, i, m, q, u), each stable by Theorem 7
+    (full count, accurate tolerance) with the start's gripper pose to 1e-8 in every entry."""
     rod = problem.rod
     zoo = [problem.start, *problem.via, problem.goal]
-    assert len(problem.via) >= 2  # at least four equilibria
+    assert len(zoo) >= 6
     b = rod.equilibrium(problem.start, n=2).tip
     for a in zoo:
         eq = rod.equilibrium(a, n=2)
@@ -39,6 +41,20 @@ def test_the_zoo_shares_the_start_gripper_pose(problem):
     Z = np.array(zoo)
     D = np.linalg.norm(Z[:, None] - Z[None], axis=2) + np.eye(len(Z)) * 1e9
     assert D.min() > 1e-3 * np.abs(Z).max()  # distinct equilibria, not one found twice
+
+
+def test_each_consecutive_pair_is_one_straight_line_in_a(problem):
+    """Each consecutive pair is A-connected: the straight line is valid (FREECONF: stability,
+    self-collision) at the planner's resolution and at a ten times finer one."""
+    from rodplan.connect import a_connected, default_resolution
+    from rodplan.motion import Checker
+
+    zoo = [problem.start, *problem.via, problem.goal]
+    res = default_resolution(problem.rod)
+    checker = Checker(problem.freeconf, res)
+    for a0, a1 in zip(zoo, zoo[1:], strict=False):
+        assert checker.motion(a0, a1, need_first=True) == (True, 1.0)
+        assert a_connected(problem.freeconf.check_batch, a0, a1, res / 10)
 
 
 def test_plan_visits_every_via_point_in_order(problem, tmp_path):
