@@ -12,13 +12,19 @@ pose b has several stable preimages (paper Figs. 1, 3 and 8). The search here ha
    with dr = diag(Jr^-1, R_E) J(1) da, J(1) the body Jacobian of the tip (Theorem 8; column
    j = vee(tip^-1 d tip / d a_j)). The iteration uses G = diag(I, R_E) J(1), exact at the
    solution, so the last steps converge quadratically; steps are damped (Marquardt's scaling)
-   and accepted only if the residual falls and the new point is stable (Theorem 7), so each
-   run stays on its start's sheet of the stable set. Far from the solution J and the tip come
-   from a looser integration (``COARSE_RTOL``), the last steps from the accurate one.
+   and accepted only if the residual falls and det J(1) > 0 at the new point (true at every
+   stable point: Theorem 7's det J(t) keeps its sign near t = 0 on (0, 1]), so a run does not
+   leave its start's sheet of the stable set across the boundary det J(1) = 0. The iterates
+   get no stability verdict (its conjugate-point count is two thirds of an evaluation's
+   cost); the converged, distinct answers get the full one. Far from the solution J and the
+   tip come from a looser integration (``COARSE_RTOL``), the last steps from the accurate one.
+   The starts are the map's samples with their tips and J(1), run side by side; runs that
+   head for an answer already found, or for the same point as another run, are dropped.
 
-Each answer is checked again by ``Rod.equilibrium`` (Theorem 7, full count at the accurate
-tolerance) and ``Rod.tip`` (|r| <= ``TIP_TOL``). A tip farther from the base than the rod's
-length (or exactly as far: only the straight rod, outside the chart) is refused at once.
+Each answer is checked by the kernel's verdict (Theorem 7, full count at ``FINE_RTOL``) and
+then by ``Rod.equilibrium`` (at the accurate tolerance, on the caller's rod) and ``Rod.tip``
+(|r| <= ``TIP_TOL``). A tip farther from the base than the rod's length (or exactly as far:
+only the straight rod, outside the chart) is refused at once.
 
 Only the public methods of :class:`rodplan.Rod` are used.
 """

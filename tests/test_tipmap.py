@@ -57,3 +57,23 @@ def test_scaled_rod_gives_the_scaled_equilibria():
     E2 = rod2.equilibria_at(rod2.tip(a2), count=16)
     assert len(E1) == len(E2) >= 2
     assert np.allclose(rod2.from_unit(3.0 * E1), E2, rtol=1e-6, atol=1e-8)
+
+
+def test_det_of_the_tip_jacobian_is_positive_at_every_stable_point():
+    """The sign test the Newton iterates use instead of the verdict: det J(t) does not vanish
+    on (0, 1] at a stable point (Theorem 7), so det J(1) has the one sign it has near t = 0,
+    positive; unstable points (an odd number of conjugate points) have the other sign."""
+    rod = Rod((1.0, 0.7, 1.6), 0.0, 1.0)  # unequal stiffness: the claim is not about symmetry
+    rng = np.random.default_rng(3)
+    box = tm.default_box(rod)
+    A = rng.uniform(-box, box, (20000, 6))
+    stable = rod.is_stable(A)
+    S, U = A[stable], A[~stable][:1000]
+    assert len(S) >= 20
+    for X, sign in ((S, 1), (U, -1)):
+        ok, _, J = rod.tip_and_jacobian(X, rtol=1e-8, verdict=False)
+        d = np.linalg.det(J[ok])
+        if sign > 0:
+            assert ok.all() and np.all(d > 0)
+        else:
+            assert np.mean(d < 0) > 0.2
