@@ -23,11 +23,12 @@ from functools import cached_property
 
 import numpy as np
 
+from . import checks
 from .checks import show as _show
 from .collision.planar import PlanarCollision, planar_obstacles_from_spec
 from .collision.sampling import curvature_bound
 from .errors import InvalidInputError, ProblemError
-from .freeconf import FreeConfResult
+from .freeconf import FreeConfResult, ValidityTest, collision_result, without_collisions
 from .mechanics.planar import PlanarRod, as_planar_points
 from .mechanics.rod import CHART_TOL
 from .problem import Problem, _fail, _number, _vector, problem_from_dict, validate
@@ -51,7 +52,7 @@ def embed(A: np.ndarray) -> np.ndarray:
     return out
 
 
-class PlanarFreeConf:
+class PlanarFreeConf(ValidityTest):
     """FREECONF of the planar rod: in the chart (not straight), stable (no conjugate point of
     the planar Jacobi system), free of self-collision and 2-D obstacles. The same interface
     and reasons as :class:`rodplan.freeconf.FreeConf`."""
@@ -91,23 +92,12 @@ class PlanarFreeConf:
             t = s_first[0] / self.rod.length
             return FreeConfResult(False, None, f"unstable at t = {t:.4g} (conjugate point of "
                                   "the planar Jacobi system)")
-        if self.collision is not None:
-            why = self.collision.explain(pos[0])
-            if why is not None:
-                return FreeConfResult(False, tips[0], why)
-        return FreeConfResult(True, tips[0], "valid")
+        return collision_result(self.collision, pos[0], tips[0])
 
     def check_batch(self, A, screen: bool = True) -> tuple[np.ndarray, np.ndarray]:
         A, _ = as_planar_points(A)
         ok, _, tips, pos = self._shape(A)
-        if self.collision is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            ok[idx] = ~self.collision.collides_batch(pos[idx])
-        return ok, tips
-
-    def is_valid(self, a) -> bool:
-        ok, _ = self.check_batch(np.asarray(a, dtype=float)[None, :])
-        return bool(ok[0])
+        return without_collisions(self.collision, ok, pos), tips
 
     def clearance(self, a):
         A, _ = as_planar_points(a)
@@ -170,18 +160,10 @@ def _point(value, key: str) -> np.ndarray:
 def planar_problem_from_dict(top: dict, base_dir: str | None = None, *,
                              check_states: bool = True) -> PlanarProblem:
     """A validated PlanarProblem from a problem file's mapping (module docstring)."""
-    for k in top:
-        if k not in _TOP_KEYS:
-            raise ProblemError(f"{k}: unknown key {k!r} for a planar rod; valid keys: "
-                               f"{', '.join(_TOP_KEYS)}")
-    for k in ("sampling", "start", "goal"):
-        if k not in top:
-            raise ProblemError(f"{k}: missing (required)")
+    checks.keys(top, "", _TOP_KEYS, required=("sampling", "start", "goal"),
+                context=" for a planar rod", error=ProblemError)
     rod_d = top["rod"]
-    for k in rod_d:
-        if k not in _ROD_KEYS:
-            raise ProblemError(f"rod.{k}: unknown key {k!r} for a planar rod; valid keys of "
-                               f"rod: {', '.join(_ROD_KEYS)}")
+    checks.keys(rod_d, "rod", _ROD_KEYS, context=" for a planar rod", error=ProblemError)
     if rod_d["planar"] is not True:
         raise _fail("rod.planar", "must be true (leave it out for a 3-D rod)", rod_d["planar"])
     for k in ("stiffness", "radius"):
