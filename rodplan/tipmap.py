@@ -376,13 +376,16 @@ class _Runs:
             near = (np.linalg.norm(X[:, None] - F[None], axis=2) < PRUNE_RADIUS).any(axis=1)
             keep &= ~near | self.converged
         close = np.sum((X[:, None] - X[None]) ** 2, axis=2) < PRUNE_RADIUS**2
-        conv = self.converged
-        kept = np.zeros(len(X), bool)
-        for i in np.argsort(self.err):  # the run with the smaller residual goes on
-            if keep[i] and not conv[i] and np.any(close[i] & kept):
-                keep[i] = False
-            kept[i] = keep[i]
-        self._keep(keep)
+        np.fill_diagonal(close, False)
+        if close.any():  # (seldom: then the run with the smaller residual goes on)
+            conv = self.converged
+            kept = np.zeros(len(X), bool)
+            for i in np.argsort(self.err):
+                if keep[i] and not conv[i] and (close[i] & kept).any():
+                    keep[i] = False
+                kept[i] = keep[i]
+        if not keep.all():
+            self._keep(keep)
 
     def pop_converged(self) -> tuple[np.ndarray, np.ndarray]:
         """The converged runs' points and start numbers, taken out."""
