@@ -2,7 +2,7 @@
 # each consecutive pair joined by one straight line in A (valid at the planner's resolution 0.5 and at 0.05); visited in order (start, via, goal).
 # max |tip(x) - tip(start)| = 6.5e-11; chart distances between consecutive ones: 41.07, 24.76, 37.93, 35.98, 42.93
 # found by scripts/find_figure8.py --seed 1 --box-scale 1.5 --poses 400 --stop --write configs/figure8.yaml (pose 76 of 76 tried, map sample 1339)
-# the sampling box is the paper's times 1.5 (|m| <= 3 pi, |f| <= 150): three of the six have a moment above 2 pi (up to 9.15); in the paper's box, 96 poses tried held at most 4 valid equilibria
+# the sampling box is the paper's times 1.5 (|m| <= 3 pi, |f| <= 150): three of the six have a moment above 2 pi (up to 9.15); in the paper's box, 1,212 poses tried (scripts/find_figure8.py --seed 0, and --seed 2 --climb-from 4 --climb 8) held at most 4 valid equilibria
 rod:
   stiffness: [1.0, 1.0, 1.0]
   radius: 0.01
