@@ -309,7 +309,8 @@ def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
     :func:`_dense_check` measures it, at most twice the chord), n - 1 points evenly spaced in
     s, n = ceil(that length / resolution) (doubled for a gap each time one of its points was
     rejected, at most FILL_MAX_FAILS times), are predicted by the cubic Hermite interpolant
-    of the gap's ends and their slopes alpha' = J(1)^-1 xi(s), and corrected together onto tip(a) = beta(s) (:func:`_correct_batch`, no verdict). A point is
+    of the gap's ends and their slopes alpha' = J(1)^-1 xi(s), and corrected together onto
+    tip(a) = beta(s) (:func:`_correct_batch`, no verdict). A point is
     accepted as ``b_connect`` accepts a step: converged, moved by the corrector at most half
     its distance to the nearer end of its gap, det J(1) of the same sign as at the
     continuation's points (a point across a fold is another branch). Stability is not decided
