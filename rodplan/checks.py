@@ -124,6 +124,49 @@ def rtol(value, key: str, *, error: type[Exception] = InvalidInputError) -> floa
     return x
 
 
+def _reals(value, n: int) -> list | None:
+    items = value.tolist() if isinstance(value, np.ndarray) else value
+    try:
+        items = None if isinstance(items, (str, bytes)) else list(items)
+    except TypeError:
+        return None
+    if items is None or len(items) != n or not all(
+            is_real(x) and finite_float(x) is not None for x in items):
+        return None
+    return [float(x) for x in items]
+
+
+def direction(value, key: str, *, error: type[Exception] = InvalidInputError,
+              got=_NOT_GIVEN) -> np.ndarray:
+    """A direction in space: three finite numbers, not all zero, as a unit (3,) float array."""
+    items = _reals(value, 3)
+    v = None if items is None else np.array(items)
+    nrm = 0.0 if v is None else float(np.linalg.norm(v))
+    if v is None or not (np.isfinite(nrm) and nrm > 0.0):
+        raise fail(key, "must be three finite numbers, not all zero", _shown(value, got), error)
+    return v / nrm
+
+
+def pose(value, key: str, *, error: type[Exception] = InvalidInputError,
+         got=_NOT_GIVEN) -> np.ndarray:
+    """A rigid transformation: a (4, 4) homogeneous matrix with a rotation block (orthonormal to
+    1e-6, determinant +1) and last row (0, 0, 0, 1); None is the identity. A (4, 4) array."""
+    if value is None:
+        return np.eye(4)
+    try:
+        T = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        T = None
+    ok = (T is not None and T.shape == (4, 4) and bool(np.all(np.isfinite(T)))
+          and np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], rtol=0.0, atol=0.0)
+          and np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), rtol=0.0, atol=1e-6)
+          and np.linalg.det(T[:3, :3]) > 0.0)
+    if not ok:
+        raise fail(key, "must be a 4x4 homogeneous matrix of a rotation and a translation",
+                   _shown(value, got), error)
+    return T
+
+
 def no_via(problem, what: str, key: str = "via",
            error: type[Exception] = InvalidInputError) -> None:
     """Refuse a problem with via points for ``what`` (e.g. "benchmarks")."""

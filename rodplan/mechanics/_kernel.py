@@ -170,7 +170,9 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
 def rhs(y, ci, n, dy):
     """dy = f(y): equations (24)-(26) for mu, (33) for M and J, (25) for q (if n == NY).
 
-    ``ci`` = (1/c1, 1/c2, 1/c3).
+    ``ci`` = (1/c1, 1/c2, 1/c3), or (1/c1, 1/c2, 1/c3, w1, w2, w3) for a rod with weight: w the
+    load per unit length of the unit rod in the base frame (module docstring; then n == NY).
+    Every kernel function that takes ``ci`` takes either form.
     """
     m1, m2, m3, f1, f2, f3 = y[0], y[1], y[2], y[3], y[4], y[5]
     k1, k2, k3 = ci[0], ci[1], ci[2]
@@ -238,6 +240,31 @@ def rhs(y, ci, n, dy):
             dy[79 + 3 * i] = -r0 * u3 + r2 * u1
             dy[80 + 3 * i] = r0 * u2 - r1 * u1
             dy[87 + i] = r0
+    if ci.shape[0] > 3:
+        _rhs_weight(y, ci, dy)
+
+
+@_jit
+def _rhs_weight(y, ci, dy):
+    """The weight's terms (module docstring, "A rod with weight"): f' -= w_b and
+    M' += Gamma J with w_b = R^T w the load in body coordinates, w = ci[3:6] (unit rod, base
+    frame) and Gamma J = (0; J_rot x w_b), J_rot the rotation rows of J. Needs R (n == NY)."""
+    w0, w1, w2 = ci[3], ci[4], ci[5]
+    # w_b = R^T w (R row-major at y[78:87])
+    wb0 = y[78] * w0 + y[81] * w1 + y[84] * w2
+    wb1 = y[79] * w0 + y[82] * w1 + y[85] * w2
+    wb2 = y[80] * w0 + y[83] * w1 + y[86] * w2
+    dy[3] -= wb0
+    dy[4] -= wb1
+    dy[5] -= wb2
+    for j in range(6):
+        b0 = y[42 + j]
+        b1 = y[48 + j]
+        b2 = y[54 + j]
+        # delta(-R^T w) = omega x w_b, omega = (b0, b1, b2) the rotation variation (body)
+        dy[24 + j] += b1 * wb2 - b2 * wb1
+        dy[30 + j] += b2 * wb0 - b0 * wb2
+        dy[36 + j] += b0 * wb1 - b1 * wb0
 
 
 @_jit
@@ -934,7 +961,8 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
 
     Returns STABLE, UNSTABLE or FAILED (step limit, non-finite state).
     """
-    n = NY if (opts & OPT_POSE) else NV
+    # with weight (ci.shape[0] > 3) the load in body coordinates needs R: the pose is integrated
+    n = NY if (opts & OPT_POSE) or ci.shape[0] > 3 else NV
     verdict = (opts & OPT_VERDICT) != 0
     full = (opts & OPT_FULL) != 0
     screen_only = (opts & OPT_SCREEN_ONLY) != 0 and not full
@@ -1293,9 +1321,16 @@ def integrate(a, ci, rtol, atol, opts, t_out, out_lo, out_hi, y_end, y_out, info
 @_jit
 def chart_nu2(a, ci):
     """nu^2 of the chart test (rod.py) for a unit-rod point: |(u2, u3, u2', u3')(0)|^2; a is
-    in the chart iff nu^2 > chart_tol^2. The only implementation of the test."""
-    return ((a[1] * ci[1]) ** 2 + (a[2] * ci[2]) ** 2 + (a[5] * ci[1]) ** 2
-            + (a[4] * ci[2]) ** 2)
+    in the chart iff nu^2 > chart_tol^2. The only implementation of the test.
+
+    With weight (ci[3:6] = w) nu^2 gains |(u2'', u3'')(0)|^2 at (a2, a3, a5, a6) = 0, i.e.
+    (w3 / c2)^2 + (w2 / c3)^2 (module docstring, "the chart"): the base carries a load across
+    the rod, which curves it, and only a rod along the weight can be straight."""
+    nu2 = ((a[1] * ci[1]) ** 2 + (a[2] * ci[2]) ** 2 + (a[5] * ci[1]) ** 2
+           + (a[4] * ci[2]) ** 2)
+    if ci.shape[0] > 3:
+        nu2 += (ci[5] * ci[1]) ** 2 + (ci[4] * ci[2]) ** 2
+    return nu2
 
 
 @_jit

@@ -21,13 +21,16 @@ class Equilibrium:
         frames: (n, 4, 4) q(s) at the nodes.
         mu: (n, 6) moment and force at the cuts, in the local frames.
         strain: (n, 3) u = (u1, u2, u3), twist and bending strains [1 / length].
-        energy: 1/2 integral of c . u^2 ds.
+        energy: 1/2 integral of c . u^2 ds (the elastic energy).
         conjugate_points: arclengths s in (0, length] of the conjugate points, counted with
             their multiplicity (a point of multiplicity 2 appears twice), each located to
             about 1e-7 of the length; points closer together than one integration step are
             all reported at the first one's place (the paper's trap (0, 0, 0, -60, 1, 0):
             0.8110853 and 0.8111135, reported as 0.8110853 twice). Empty outside the chart
             (there J(t) is singular for every t and Theorem 7 does not apply; stable is False).
+        potential: the weight's potential energy -integral of w . x(s) ds (w the load per unit
+            length, x(s) the centre line in the base frame: zero at the base's height); 0 for
+            a weightless rod. The total energy is ``energy + potential``.
     """
 
     a: np.ndarray
@@ -41,6 +44,7 @@ class Equilibrium:
     strain: np.ndarray
     energy: float
     conjugate_points: tuple[float, ...]
+    potential: float = 0.0
 
     @property
     def first_conjugate_point(self) -> float | None:

@@ -45,6 +45,9 @@ from ..tolerances import (
 from . import _kernel as _k
 from .equilibrium_shape import Equilibrium
 
+#: nodes of the quadrature of the weight's potential (Rod._mean_position)
+MEAN_NODES = 257
+
 __all__ = ["ACCURATE_ATOL", "ACCURATE_RTOL", "CHART_TOL", "SCREEN_RTOL", "VERDICT_ATOL",
            "VERDICT_RTOL", "Rod"]
 
@@ -92,21 +95,62 @@ class Rod:
             [force * length^2].
         radius: >= 0, the rod's radius [length]; used for self-collision (0 turns it off).
         length: > 0, the rod's length [length].
+        weight: >= 0, the rod's weight per unit length [force / length]; 0 (the default) is
+            the paper's weightless rod, exactly.
+        gravity: the direction of gravity in the world frame (normalised here).
+        base_pose: (4, 4) world <- base gripper (None: the identity). With weight the
+            verdict and the shapes depend on its rotation; tips, J(1), frames and positions
+            stay in the base frame.
     """
 
     def __init__(self, stiffness: Sequence[float] = (1.0, 1.0, 1.0), radius: float = 0.0,
-                 length: float = 1.0):
+                 length: float = 1.0, weight: float = 0.0, gravity: Sequence[float] = (0, 0, -1),
+                 base_pose=None):
         self.stiffness = checks.stiffness(stiffness, "`stiffness`")
         self.radius = checks.number(radius, "`radius`", strict=False)
         self.length = checks.number(length, "`length`")
-        self._ci = 1.0 / self.stiffness
+        self.weight = checks.number(weight, "`weight`", strict=False)
+        self.gravity = checks.direction(gravity, "`gravity`")
+        self.base_pose = checks.pose(base_pose, "`base_pose`")
+        #: the weight per unit length in the base frame [force / length] (zero if weightless)
+        self.load = self.weight * (self.base_pose[:3, :3].T @ self.gravity)
         L = self.length
+        # the kernel's parameters: (1/c), and with weight the unit rod's load w L^3 (rod.py's
+        # module docstring); a weightless rod passes (1/c) alone, so its path is today's
+        self._ci = 1.0 / self.stiffness
+        if self.weight > 0.0:
+            self._ci = np.concatenate([self._ci, self.load * L**3])
         self._to_unit = np.array([L, L, L, L * L, L * L, L * L])
         self._nodes: dict[int, np.ndarray] = {}
 
     def __repr__(self) -> str:
         c = ", ".join(f"{x:g}" for x in self.stiffness)
-        return f"Rod(stiffness=({c}), radius={self.radius:g}, length={self.length:g})"
+        w = ""
+        if self.weight > 0.0:
+            g = ", ".join(f"{x:g}" for x in self.gravity)
+            w = f", weight={self.weight:g}, gravity=({g})"
+            if not np.array_equal(self.base_pose, np.eye(4)):
+                w += ", base_pose=..."
+        return f"Rod(stiffness=({c}), radius={self.radius:g}, length={self.length:g}{w})"
+
+    @property
+    def weightless(self) -> bool:
+        return self.weight == 0.0
+
+    @property
+    def load_number(self) -> float:
+        """w L^3 / max(c): the weight's bending number (0.77 for the 0.5 m steel wire of the
+        README); shapes depend on the load only through w L^3 / c."""
+        return self.weight * self.length**3 / float(np.max(self.stiffness))
+
+    def weight_wrench(self) -> np.ndarray:
+        """(6,) the chart point of the free-hanging rod to first order in the weight: the base
+        carries its whole weight, a = (L^2 / 2 e1 x w, L w) with w = ``load`` (base frame),
+        the moment and force of the weight of the straight rod about the base (module
+        docstring). Zero for a weightless rod."""
+        L = self.length
+        w = self.load
+        return np.concatenate([0.5 * L * L * np.cross([1.0, 0.0, 0.0], w), L * w])
 
     # ---- the chart ----
     def to_unit(self, A: np.ndarray) -> np.ndarray:
@@ -233,17 +277,42 @@ class Rod:
         tip[:3, 3] = y_end[_k.I_P:_k.I_P + 3] * L
         mu_unit = y_out[:, :6]
         mu = mu_unit / self._to_unit
-        strain = mu_unit[:, :3] * self._ci / L
+        ci = self._ci[:3]
+        strain = mu_unit[:, :3] * ci / L
         J = np.empty((6, 6))
         _k.jacobian_to_physical(y_end, L, J)
         # energy: 1/2 int c.u^2 dt = h - int f1 dt, and int f1 dt = f_world . p(1) because
         # the force in the world frame is constant (eq. (24)) and p' = R e1 (eq. (25)).
-        h = 0.5 * np.sum(u0[:3] ** 2 * self._ci) + u0[3]
-        energy = (h - float(u0[3:] @ y_end[_k.I_P:_k.I_P + 3])) / L
+        h = 0.5 * np.sum(u0[:3] ** 2 * ci) + u0[3]
+        p1 = y_end[_k.I_P:_k.I_P + 3]
+        potential = 0.0
+        if self.weightless:
+            energy = (h - float(u0[3:] @ p1)) / L
+        else:
+            # with the load w (unit rod, base frame): F' = -w and h(mu) + w.p is constant
+            # (_kernel's docstring), so 1/2 int c.u^2 dt = h(0) - F(1).p(1) - 2 int w.p dt with
+            # F(1) = f(0) - w; the weight's potential is -int w.p dt (base at height 0).
+            w = self._ci[3:]
+            wp = float(w @ self._mean_position(u0, rtol))
+            energy = (h - float((u0[3:] - w) @ p1) - 2.0 * wp) / L
+            potential = -wp / L
         return Equilibrium(
             a=a_phys, stable=stable, tip=tip, jacobian=J, s=t_nodes * L, positions=frames[:, :3, 3],
             frames=frames, mu=mu, strain=strain, energy=float(energy), conjugate_points=conj_s,
+            potential=float(potential),
         )
+
+    def _mean_position(self, u0: np.ndarray, rtol: float) -> np.ndarray:
+        """int_0^1 p dt of the unit rod for unit chart point u0: Simpson's rule on the dense
+        output at MEAN_NODES nodes (error ~ 1e-12 for the shapes of the paper's box)."""
+        from scipy.integrate import simpson
+
+        t = np.linspace(0.0, 1.0, MEAN_NODES)
+        out = np.empty((MEAN_NODES, 3))
+        y_end, info = np.empty(_k.NY), np.zeros(4)
+        _k.integrate(u0, self._ci, rtol, pose_atol(rtol), _k.OPT_POSE, t, _k.I_P, _k.I_P + 3,
+                     y_end, out, info, np.empty(0))
+        return simpson(out, x=t, axis=0)
 
     def tip_and_jacobian(self, A, rtol: float = TIP_JACOBIAN_RTOL, verdict: bool = True):
         """Verdict, tip b and body Jacobian J(1) for (k, 6) points in one pass (no nodes).
