@@ -113,6 +113,8 @@ class ConnectionResult:
     #: where the chunks ran, and (chunks found from an earlier run, chunks computed now)
     where: str = "this process"
     chunks: tuple = (0, 0)
+    #: the rods' weight per unit length (gravity along -z of the base frame)
+    weight: float = 0.0
 
     @property
     def a_rate(self) -> float:
@@ -213,13 +215,14 @@ _W = threading.local()  # per thread: {setup: (rod, FreeConf)}
 
 def _setup(setup):
     """(rod, FreeConf, resolution, box) of setup = (stiffness, radius, length, resolution,
-    box), made once per worker thread."""
+    box[, weight]), made once per worker thread (a weight: gravity along -z of the base frame,
+    the base horizontal)."""
     cache = getattr(_W, "cache", None)
     if cache is None:
         cache = _W.cache = {}
     if setup not in cache:
-        stiffness, radius, length, resolution, box = setup
-        rod = Rod(stiffness, radius, length)
+        stiffness, radius, length, resolution, box, *weight = setup
+        rod = Rod(stiffness, radius, length, weight=weight[0] if weight else 0.0)
         cache[setup] = (rod, make_freeconf(rod), resolution, box)
     return cache[setup]
 
@@ -267,11 +270,13 @@ def check_settings(pairs, stiffness, radius) -> tuple[int, tuple, float]:
 
 def connection_job(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: float = 0.0,
                    length: float = 1.0, box: Box | None = None,
-                   resolution: float | None = None) -> Job:
+                   resolution: float | None = None, weight: float = 0.0) -> Job:
     """The experiment as a :class:`rodplan.jobs.Job`: ``pairs`` pairs per rod, chunks of
     ``CHUNK`` pairs, chunk k of every rod from ``chunk_rng(seed, k)`` (so each rod's rows are
     those of a run of that rod alone). ``stiffness``: one triple, or a list of triples (a
-    sweep)."""
+    sweep). ``weight``: the rods' weight per unit length, gravity along -z of the base frame
+    (the base horizontal; 0: the paper's weightless rod)."""
+    weight = checks.number(weight, "`weight`", strict=False)
     several = np.ndim(stiffness) == 2
     triples = list(stiffness) if several else [stiffness]
     if several and not triples:
@@ -279,11 +284,12 @@ def connection_job(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
     setups, checked = [], []
     for c in triples:
         pairs, c, radius = check_settings(pairs, c, radius)
-        rod = Rod(c, radius, length)
+        rod = Rod(c, radius, length, weight=weight)
         res = (default_resolution(rod) if resolution is None
                else checks.number(resolution, "`resolution`"))
         box = box or Box()
-        setups.append((c, radius, float(length), res, box))
+        # a weightless setup keeps its old form (and so its chunk files and manifest)
+        setups.append((c, radius, float(length), res, box) + ((weight,) if weight else ()))
         checked.append(c)
     if len(set(checked)) < len(checked):
         raise InvalidInputError(f"`stiffness`: a triple is given twice in {checked}")
@@ -294,6 +300,8 @@ def connection_job(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
               "stiffness": [list(c) for c in checked], "radius": radius,
               "length": float(length), "box": [box.moment_max, box.force_max],
               "resolution": [s[3] for s in setups], "chunk": CHUNK}
+    if weight:
+        params["weight"] = weight
     return Job("connection", connection_chunk, tuple(setups), chunks, params,
                sizes=[t[3] for t in chunks], unit="pair", decode=_decode_chunk)
 
@@ -307,13 +315,14 @@ def run_connection(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
                    length: float = 1.0, box: Box | None = None,
                    resolution: float | None = None, processes: int | None = None,
                    progress: bool = True, out_dir: str | None = None,
-                   cluster: str | None = None, resume: bool = False) -> ConnectionResult:
+                   cluster: str | None = None, resume: bool = False,
+                   weight: float = 0.0) -> ConnectionResult:
     """Run the experiment (module docstring) with :func:`rodplan.jobs.run_job`: on
     ``processes`` processes (default: the machine's cores, at most 2; 1 runs in this process)
     or on the Dask cluster at ``cluster``; chunk files in ``out_dir`` (``resume``: keep those
     of an interrupted run). Progress bar on stderr. With several stiffness triples the rows
     gain the columns c1, c2, c3 (rod after rod) and ``stiffness`` is the tuple of triples."""
-    job = connection_job(pairs, seed, stiffness, radius, length, box, resolution)
+    job = connection_job(pairs, seed, stiffness, radius, length, box, resolution, weight)
     if processes is not None:
         processes = checks.integer(processes, "`processes`", low=1)
     run = run_job(job, out_dir, processes=processes, cluster=cluster, resume=resume,
@@ -331,7 +340,7 @@ def run_connection(pairs: int, seed: int, stiffness=(1.0, 1.0, 1.0), radius: flo
         seed=int(seed), stiffness=setups[0][0] if one else tuple(s[0] for s in setups),
         radius=setups[0][1], length=float(length),
         resolution=setups[0][3] if one else tuple(s[3] for s in setups),
-        processes=run.workers, box=setups[0][4], where=run.where,
+        processes=run.workers, box=setups[0][4], where=run.where, weight=float(weight),
         chunks=(len(run.reused), len(run.computed)))
 
 

@@ -144,6 +144,8 @@ def summary(result, problem=None) -> dict:
             "obstacles": len(problem.obstacles),
             "planar": getattr(problem, "dim", 6) == 3,
         }
+        if getattr(problem.rod, "weight", 0.0):  # a rod with weight (absent without)
+            d["problem"].update(weight=problem.rod.weight, gravity=problem.rod.gravity)
         from .taskspace import summary_extras
 
         d.update(summary_extras(problem, result))  # start_a, goal_a, goal_equilibrium

@@ -157,6 +157,23 @@ def _draw_frame(ax, T: np.ndarray, size: float, lw: float = 2.0) -> None:
         ax.plot([p[0], q[0]], [p[1], q[1]], [p[2], q[2]], color=col, lw=lw)
 
 
+def gravity_of(out: PlanOutput) -> np.ndarray | None:
+    """The direction of gravity of a plan of a rod with weight (its summary.json), else None."""
+    prob = out.summary.get("problem") if isinstance(out.summary, dict) else None
+    g = prob.get("gravity") if isinstance(prob, dict) and prob.get("weight") else None
+    return None if g is None else np.asarray(g, dtype=float)
+
+
+def _draw_gravity(ax, g: np.ndarray | None, centre, half: float) -> None:
+    """An arrow "g" along gravity (world frame) in a corner of the scene (rods with weight)."""
+    if g is None:
+        return
+    p = np.asarray(centre, float) + half * np.array([-0.75, 0.75, 0.55])
+    v = 0.4 * half * g
+    ax.quiver(*p, *v, color="tab:purple", lw=1.5, arrow_length_ratio=0.3)
+    ax.text(*(p + 0.5 * v), " g", color="tab:purple", fontsize=8)
+
+
 def _draw_rod(ax, P: np.ndarray, radius: float, half: float, view_dir: np.ndarray) -> None:
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
@@ -224,6 +241,7 @@ def draw_state(ax, out: PlanOutput, k: int, centre, half, labels: bool = False) 
     size = 0.15 * half
     _draw_frame(ax, out.base_pose, size)
     _draw_frame(ax, _pose_from_tum(out.gripper[k]), size)
+    _draw_gravity(ax, gravity_of(out), centre, half)
     if labels:
         ax.text(*out.base_pose[:3, 3], " base", fontsize=7)
         ax.text(*out.gripper[k, :3], " gripper", fontsize=7)
@@ -406,6 +424,7 @@ def equilibria_figure(problem, world: np.ndarray, E: np.ndarray, energies: np.nd
         _draw_rod(ax, P[i], rod.radius, half, _view_dir(ax))
         _draw_frame(ax, B, 0.15 * half)
         _draw_frame(ax, world, 0.15 * half)
+        _draw_gravity(ax, rod.gravity if getattr(rod, "weight", 0.0) else None, centre, half)
         ax.text(*B[:3, 3], " base", fontsize=7)
         ax.text(*world[:3, 3], " gripper", fontsize=7)
         ax.set_title(f"[{i}] energy {energies[i]:.4g}", fontsize=9)

@@ -43,8 +43,8 @@ SAMPLING_MAX = 1e100
 
 _KEYS = {
     "": ("rod", "sampling", "start", "goal", "via", "planner", "local_connection", "obstacles",
-         "base_pose", "seed", "execution", "robot"),
-    "rod": ("stiffness", "material", "radius", "length"),
+         "base_pose", "seed", "execution", "robot", "gravity"),
+    "rod": ("stiffness", "material", "radius", "length", "weight", "density"),
     "sampling": ("moment_max", "force_max"),
     "planner": ("name", "params", "time_limit"),
     "base_pose": ("position", "quaternion"),
@@ -266,9 +266,19 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
     top = _mapping(data, "")
     from . import taskspace
 
-    stiffness, radius, length, strain_limit = taskspace.rod_from_spec(
-        _mapping(top["rod"], "rod"), _number, _vector)
-    rod = Rod(stiffness, radius, length)
+    from .collision import obstacles_from_spec, pose_from_spec
+    from .weight import weight_from_spec
+
+    rod_d = _mapping(top["rod"], "rod")
+    stiffness, radius, length, strain_limit = taskspace.rod_from_spec(rod_d, _number, _vector)
+    base_d = top.get("base_pose")
+    if base_d is None:
+        base_pose = np.eye(4)
+    else:
+        _mapping(base_d, "base_pose")
+        base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
+    weight, gravity = weight_from_spec(rod_d, top, radius)  # rodplan.weight
+    rod = Rod(stiffness, radius, length, weight=weight, gravity=gravity, base_pose=base_pose)
 
     if "sampling" in top:
         box = _mapping(top["sampling"], "sampling")
@@ -305,15 +315,7 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
 
     local_connection = top.get("local_connection", "A")
 
-    from .collision import obstacles_from_spec, pose_from_spec
-
     obstacles = tuple(obstacles_from_spec(top.get("obstacles"), base_dir))
-    base_d = top.get("base_pose")
-    if base_d is None:
-        base_pose = np.eye(4)
-    else:
-        _mapping(base_d, "base_pose")
-        base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
 
     execution = robot = None
     if top.get("execution") is not None:

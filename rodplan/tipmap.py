@@ -98,18 +98,25 @@ def default_box(rod) -> np.ndarray:
 
 
 def normalised_rod(rod):
-    """The rod of stiffness c / max(c), radius 0 and length 1 (the maps are built for it)."""
+    """The rod of stiffness c / max(c), radius 0 and length 1 (the maps are built for it); a
+    rod with weight keeps its load scaled alike, w L^3 / max(c), in its base frame."""
     from .mechanics import Rod
 
     key = tuple((rod.stiffness / np.max(rod.stiffness)).tolist())
+    load = rod.load * rod.length**3 / float(np.max(rod.stiffness))
+    w = float(np.linalg.norm(load))
+    if w > 0.0:
+        key = (key, tuple(load.tolist()))
     r = _UNIT_RODS.get(key)
     if r is None:
-        r = _UNIT_RODS[key] = Rod(key, 0.0, 1.0)
+        r = _UNIT_RODS[key] = (Rod(key, 0.0, 1.0) if w == 0.0
+                               else Rod(key[0], 0.0, 1.0, weight=w, gravity=load / w))
     return r
 
 
 def _map_key(rod, box) -> tuple:
-    return (tuple(rod.stiffness.tolist()), float(rod.length), tuple(np.round(box, 12).tolist()))
+    key = (tuple(rod.stiffness.tolist()), float(rod.length), tuple(np.round(box, 12).tolist()))
+    return key if rod.weightless else (*key, tuple(rod.load.tolist()))
 
 
 def tip_map(rod, box=None, size: int = MAP_SIZE) -> TipMap:

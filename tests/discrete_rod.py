@@ -31,6 +31,13 @@ lambda = dE*/dp_tip is the force that the tip gripper applies, in the world fram
 continuous rod it is the constant world-frame force R(s) f(s) = (a4, a5, a6), so lambda -> a[3:6]
 as N grows (tested).
 
+Weight: a load w per unit length (base frame, ``load``) adds the potential V = -int w . x ds.
+The centre line is linear on each segment, x = p_k + (s - k h) R_k e1, so the integral is
+exact: V = -sum_k alpha_k w . R_k e1 with alpha_k = h^2 (N - k - 1/2) (k = 0..N-1), a sum of
+the same form as the constraint term lambda . g (with h lambda replaced by alpha_k w on
+segment k), and its gradient and Hessian in theta are those of that term. Then
+lambda -> F(L) = a[3:6] - w L, the force at the tip cut (F' = -w).
+
 Second-order test: with Z an orthonormal basis of the null space of the constraint Jacobian
 G = dg/dtheta (3 x 3N, rank 3), the reduced Hessian Z^T (d^2 L / dtheta^2) Z is positive
 definite iff the equilibrium is a strict local minimum of E on the constraint manifold, i.e.
@@ -227,19 +234,28 @@ class DiscreteEquilibrium:
 class DiscreteRod:
     """N-segment rod with stiffness (c1, c2, c3) and length L, clamped at both ends."""
 
-    def __init__(self, stiffness=(1.0, 1.0, 1.0), length: float = 1.0, n_segments: int = 128):
+    def __init__(self, stiffness=(1.0, 1.0, 1.0), length: float = 1.0, n_segments: int = 128,
+                 load=(0.0, 0.0, 0.0)):
         self.c = np.asarray(stiffness, dtype=float)
+        #: the weight per unit length in the base frame (module docstring)
+        self.load = np.asarray(load, dtype=float)
         self.length = float(length)
         self.N = int(n_segments)
         self.h = self.length / self.N
         self.ell = np.full(self.N + 1, self.h)
         self.ell[[0, -1]] = 0.5 * self.h
+        # the weight's potential: V = -sum_k alpha_k w . R_k e1 (module docstring)
+        self.alpha = self.h**2 * (self.N - np.arange(self.N) - 0.5)
 
     # ---- energy, constraint and their derivatives in theta at theta = 0 ----
     def energy(self, frames: np.ndarray, R_tip: np.ndarray) -> float:
         F = self._all_frames(frames, R_tip)
         w = log_so3(np.swapaxes(F[:-1], -1, -2) @ F[1:])
-        return float(np.sum((w**2 @ self.c) / (2.0 * self.ell)))
+        return float(np.sum((w**2 @ self.c) / (2.0 * self.ell))) + self.potential(frames)
+
+    def potential(self, frames: np.ndarray) -> float:
+        """The weight's potential -int w . x ds (exact for the segments' centre line)."""
+        return -float(self.alpha @ (frames[:, :, 0] @ self.load))
 
     def tip_position(self, frames: np.ndarray) -> np.ndarray:
         return self.h * frames[:, :, 0].sum(axis=0)
@@ -254,7 +270,7 @@ class DiscreteRod:
             raise DiscreteRodError(f"a joint turns by more than 2 rad (N = {N}): refine")
         cw = w0 * self.c  # (N+1, 3)
         inv_l = 1.0 / self.ell
-        E = float(np.sum(np.sum(w0 * cw, axis=1) * 0.5 * inv_l))
+        E = float(np.sum(np.sum(w0 * cw, axis=1) * 0.5 * inv_l)) + self.potential(frames)
         ge = np.einsum("jip,ji->jp", Dw, cw) * inv_l[:, None]  # (N+1, 6): (a, b)
         He = (np.einsum("jip,i,jiq->jpq", Dw, self.c, Dw)
               + np.einsum("ji,jipq->jpq", cw, D2)) * inv_l[:, None, None]  # (N+1, 6, 6)
@@ -275,6 +291,12 @@ class DiscreteRod:
         le1 = ell[:, :, None] * _E1[None, None, :]  # ell e1^T
         Hg = self.h * (0.5 * (le1 + np.swapaxes(le1, 1, 2)) - ell[:, 0, None, None] * _I3)
         H4[k, :, k, :] -= Hg
+        if np.any(self.load != 0.0):
+            # V = -sum_k alpha_k w . R_k exp(theta_k^) e1: the form of -lam . g (module doc)
+            v = self.alpha[:, None] * np.einsum("kji,j->ki", frames, self.load)
+            grad -= np.cross(_E1, v)
+            ve1 = v[:, :, None] * _E1[None, None, :]
+            H4[k, :, k, :] -= 0.5 * (ve1 + np.swapaxes(ve1, 1, 2)) - v[:, 0, None, None] * _I3
         return E, grad.reshape(3 * N), H4.reshape(3 * N, 3 * N), G
 
     @staticmethod
@@ -292,11 +314,13 @@ class DiscreteRod:
         IntegrationError (its full conjugate-point count can hit the step limit), from
         :func:`continuous_frames` (source "scipy").
         """
-        rod = rodplan.Rod(self.c, 0.0, self.length)
+        wn = float(np.linalg.norm(self.load))
+        rod = rodplan.Rod(self.c, 0.0, self.length, weight=wn,
+                          gravity=self.load / wn if wn else (0, 0, -1))
         try:
             eq = rod.equilibrium(a, n=2 * self.N + 1)
         except IntegrationError:
-            R, tip = continuous_frames(a, self.c, self.length, self.midpoints())
+            R, tip = continuous_frames(a, self.c, self.length, self.midpoints(), self.load)
             return R, tip, "scipy"
         return eq.frames[1::2, :3, :3].copy(), eq.tip.copy(), "rodplan"
 
@@ -314,9 +338,10 @@ class DiscreteRod:
             frames, tip, source = self.guess(a)
         guess = frames.copy()
         R_tip, p_tip = tip[:3, :3], tip[:3, 3]
-        lam = a[3:].copy()
+        lam = a[3:] - self.load * self.length
         N3 = 3 * self.N
-        scale = float(np.max(self.c)) * (1.0 + np.abs(a[:3]).max() + np.abs(a[3:]).max())
+        scale = float(np.max(self.c)) * (1.0 + np.abs(a[:3]).max() + np.abs(a[3:]).max()
+                                         + np.abs(self.load).max() * self.length)
         res = np.inf
         iterations = 0
         for _ in range(max_iter):
@@ -348,16 +373,18 @@ class DiscreteRod:
         )
 
 
-def continuous_frames(a, stiffness, length: float, s: np.ndarray):
+def continuous_frames(a, stiffness, length: float, s: np.ndarray, load=(0.0, 0.0, 0.0)):
     """Rotations R(s) (k, 3, 3) and the tip pose (4, 4) of the continuous rod for chart point a,
     integrated here with scipy (DOP853) from eqs. (24)-(26) and (25):
-    m' = m x u + f x e1, f' = f x u, u = m / c, R' = R u^, p' = R e1, mu(0) = a, q(0) = I.
+    m' = m x u + f x e1, f' = f x u - R^T w, u = m / c, R' = R u^, p' = R e1, mu(0) = a,
+    q(0) = I (w the load per unit length in the base frame; 0 for the paper's rod).
 
     Independent of rodplan's kernel; the fallback guess where ``Rod.equilibrium`` fails.
     """
     from scipy.integrate import solve_ivp
 
     c = np.asarray(stiffness, dtype=float)
+    w = np.asarray(load, dtype=float)
 
     def rhs(_t, y):
         m, f = y[0:3], y[3:6]
@@ -365,7 +392,7 @@ def continuous_frames(a, stiffness, length: float, s: np.ndarray):
         u = m / c
         dR = R @ hat(u)
         dm = np.cross(m, u) + np.cross(f, _E1)
-        return np.concatenate([dm, np.cross(f, u), dR.ravel(), R[:, 0]])
+        return np.concatenate([dm, np.cross(f, u) - R.T @ w, dR.ravel(), R[:, 0]])
 
     y0 = np.concatenate([np.asarray(a, dtype=float), _I3.ravel(), np.zeros(3)])
     sol = solve_ivp(rhs, (0.0, length), y0, method="DOP853", rtol=1e-11, atol=1e-12,

@@ -171,16 +171,20 @@ def test_guess_falls_back_to_scipy_where_rodplan_raises(monkeypatch):
 
 
 # ---------------------------------------------------------------- the comparison
-def rodplan_reference(c, a, length=1.0):
+def rodplan_reference(c, a, length=1.0, weight_kw=None):
     """rodplan's verdict and conjugate points, including those just past the end.
 
     Returns a dict: stable (``Rod.is_stable``), conj (conjugate points in (0, (1 + MARGIN) L],
     None if rodplan's full count failed), s_first (first conjugate point on the extended rod,
     inf if none), near_first (s_first within the margin of L: the verdict is not compared),
     near_any (some conjugate point within it: the Morse index is not compared).
+    ``weight_kw``: Rod's weight, gravity and base_pose (a rod with weight; the weight per unit
+    length fixes the ODE in s as a does, so the longer rod's first conjugate point is still
+    the same).
     """
-    rod = rodplan.Rod(c, 0.0, length)
-    ext = rodplan.Rod(c, 0.0, (1.0 + MARGIN) * length)
+    kw = weight_kw or {}
+    rod = rodplan.Rod(c, 0.0, length, **kw)
+    ext = rodplan.Rod(c, 0.0, (1.0 + MARGIN) * length, **kw)
     stable = bool(rod.is_stable(a))
     lo, hi = (1.0 - MARGIN) * length, (1.0 + MARGIN) * length
     try:
@@ -213,7 +217,7 @@ def resolved(coarse, fine, morse: bool) -> bool:
 
 
 def discrete_solution(c, a, length=1.0, n_segments=N_SEGMENTS, morse=True,
-                      n_max=4 * N_SEGMENTS):
+                      n_max=4 * N_SEGMENTS, load=(0.0, 0.0, 0.0)):
     """Solve at N/2 and N, doubling N up to n_max until the answer is resolved in N.
 
     Returns (fine, coarse, verdict_resolved, morse_resolved). Strongly loaded rods need the
@@ -223,7 +227,7 @@ def discrete_solution(c, a, length=1.0, n_segments=N_SEGMENTS, morse=True,
 
     def solve(n):
         try:
-            return DiscreteRod(c, length, n).solve(a)
+            return DiscreteRod(c, length, n, load).solve(a)
         except DiscreteRodError:  # no discrete equilibrium nearby: a discrete fold
             return None
 
@@ -239,24 +243,29 @@ def discrete_solution(c, a, length=1.0, n_segments=N_SEGMENTS, morse=True,
         n *= 2
 
 
-def compare(c, a, length=1.0, n_segments=N_SEGMENTS):
-    """One configuration: rodplan's verdict vs. the discrete Hessian; a record dict."""
+def compare(c, a, length=1.0, n_segments=N_SEGMENTS, weight_kw=None):
+    """One configuration: rodplan's verdict vs. the discrete Hessian; a record dict.
+    ``weight_kw``: a rod with weight (rodplan_reference); the discrete rod gets the load in
+    the base frame (``Rod.load``)."""
     a = np.asarray(a, dtype=float)
-    ref = rodplan_reference(c, a, length)
+    ref = rodplan_reference(c, a, length, weight_kw)
+    load = rodplan.Rod(c, 0.0, length, **(weight_kw or {})).load
     rec = dict(c=tuple(c), a=a, length=length, rodplan_stable=ref["stable"],
                conjugate_points=ref["conj"], s_first=ref["s_first"], excluded="", morse=False)
     if ref["near_first"]:
         rec["excluded"] = "first conjugate point near the end"
         return rec
     d, coarse, ok_verdict, ok_morse = discrete_solution(c, a, length, n_segments,
-                                                        morse=not ref["near_any"])
+                                                        morse=not ref["near_any"],
+                                                        load=load)
     if not ok_verdict:
         rec["excluded"] = "discrete verdict not converged in N"
         return rec
     rec.update(discrete=d, coarse=coarse, discrete_stable=d.stable, n_negative=d.n_negative,
                N=d.n_segments, lam_min=float(d.normalised[0]), morse=ok_morse,
                morse_expected=(sum(1 for s in ref["conj"] if s < length) if ok_morse else None),
-               force_error=float(np.linalg.norm(d.force - a[3:])),
+               # the tip cut's force F(L) = f(0) - w L (F' = -w; a[3:] without weight)
+               force_error=float(np.linalg.norm(d.force - (a[3:] - load * length))),
                guess_distance=d.guess_distance, guess_source=d.guess_source)
     return rec
 
@@ -285,7 +294,8 @@ def check_records(records):
     assert not bad, "\n".join(bad)
 
 
-def sample_configurations(c, rng, k_uniform, k_small, k_tensile, k_near, length=1.0):
+def sample_configurations(c, rng, k_uniform, k_small, k_tensile, k_near, length=1.0,
+                          weight_kw=None, pool_size=20000):
     """(family, a) pairs: the paper's box (~2% stable), small forces, tensile forces (f1 > 0;
     f1 < 0 compresses, cf. the traps), and perturbations of stable points of the box."""
     out = []
@@ -296,8 +306,8 @@ def sample_configurations(c, rng, k_uniform, k_small, k_tensile, k_near, length=
     tens[:, 3] = np.abs(tens[:, 3])
     out += [("tensile", a) for a in tens]
     if k_near:
-        rod = rodplan.Rod(c, 0.0, length)
-        pool = rng.uniform(-1, 1, (20000, 6)) * BOX
+        rod = rodplan.Rod(c, 0.0, length, **(weight_kw or {}))
+        pool = rng.uniform(-1, 1, (pool_size, 6)) * BOX
         pool = pool[rod.is_stable(pool)]
         base = pool[rng.choice(len(pool), k_near, replace=False)]
         near = base + rng.normal(size=base.shape) * 0.05 * BOX

@@ -1,7 +1,7 @@
 """``rodplan experiment NAME``: the paper's experiments.
 
 ``rodplan experiment connection [--pairs N] [--seed S] [--stiffness C1,C2,C3 ...] [--radius R]
-[--out DIR] [--processes P | --cluster ADDRESS] [--resume] [--quiet]``: the paper's Figure 7
+[--weight W] [--out DIR] [--processes P | --cluster ADDRESS] [--resume] [--quiet]``: the paper's Figure 7
 (:mod:`rodplan.experiments`), for one rod or a sweep over several (``--stiffness`` given
 several triples, or a grid: ``1,0.5:1:2,1:2`` is every combination of c2 in {0.5, 1, 2} and
 c3 in {1, 2}). Writes DIR/connection.csv and DIR/connection.png (both or neither) and prints a
@@ -68,6 +68,9 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--radius", metavar="R", default=str(DEFAULT_RADIUS),
                    help=f"the rod's radius for self-collision (default {DEFAULT_RADIUS}, as in "
                         "configs/; 0 turns self-collision off)")
+    p.add_argument("--weight", metavar="W", default="0",
+                   help="the rod's weight per unit length (default 0, the paper's weightless "
+                        "rod); gravity along -z of the base frame, the base horizontal")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
                    help=f"output directory (default {DEFAULT_OUT})")
     jobopts.add_arguments(p, None, "worker processes (default: the cores, at most 2; results "
@@ -110,7 +113,8 @@ def summary(result, written: list[str]) -> list[str]:
     found, computed = r.chunks
     lines = [
         f"connection experiment: {n} pairs of valid samples (seed {r.seed}, {what}, "
-        f"radius {r.radius:g}, A resolution {res}) on {r.where}, {r.wall_s:.1f} s wall "
+        f"radius {r.radius:g}{f', weight {r.weight:g}' if r.weight else ''}, "
+        f"A resolution {res}) on {r.where}, {r.wall_s:.1f} s wall "
         f"({1e3 * r.wall_s / n:.2f} ms per pair)",
     ]
     if found:
@@ -139,11 +143,13 @@ def _connection_run(args: argparse.Namespace) -> int:
     seed = option(args.seed, "--seed", checks.seed, int)
     triples = stiffness_list(args.stiffness)
     radius = option(args.radius, "--radius", checks.number, strict=False)
+    weight = option(args.weight, "--weight", checks.number, strict=False)
     processes = jobopts.processes(args)
     announce_compiling(args.quiet)
     result = run_connection(pairs, seed, stiffness=triples[0] if len(triples) == 1 else triples,
                             radius=radius, processes=processes, progress=not args.quiet,
-                            out_dir=args.out, cluster=args.cluster, resume=args.resume)
+                            out_dir=args.out, cluster=args.cluster, resume=args.resume,
+                            weight=weight)
     with jobs.deferred_interrupts():
         written = write_outputs(args.out, result)  # one set (rodplan.atomic.write_set)
         jobs.clear(args.out, "connection")

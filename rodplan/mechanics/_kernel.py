@@ -78,6 +78,64 @@ with their multiplicity, not by the sign of det J alone:
 * Near the abnormal set ((a2, a3, a5, a6) small, a nearly straight rod) one eigenvalue of W is
   of order nu^2 for all t; its sign is meaningful only well above round-off. The chart test in
   :mod:`rodplan.mechanics.rod` rejects points too close to the abnormal set (see there).
+
+A rod with weight (``ci`` = (1/c1, 1/c2, 1/c3, w1, w2, w3); tests/test_gravity.py):
+
+* The load. A weight w per unit length, constant in the world frame, is given to the kernel
+  as the unit rod's load in the base frame: w = weight R_wb^T g (R_wb the rotation of the
+  base gripper's pose in the world, g the unit direction of gravity), scaled to the unit rod
+  as w L^3 (with s = L t, m_unit = L m and f_unit = L^2 f, df_unit/dt = L^3 df/ds: the shapes
+  depend on w L^3 / c only). With F = R f the force at the cut in the base frame, the balance
+  of a piece [t, t + dt] with the paper's sign convention (eq. (34)) gains the load w dt:
+  F' = -w, while the moment balance gains nothing to first order in dt (the load on the piece
+  acts at a distance O(dt) from the cut). In body coordinates (f = R^T F, R' = R u^):
+
+      m' = m x u + f x e1,    f' = f x u - w_b,    w_b = R^T w,
+
+  so R (eq. (25)) is integrated with the co-state whenever w != 0, for the verdict too
+  (n = NY). This is Pontryagin's principle for the cost 1/2 int c.u^2 + V(q) with the weight's
+  potential V = -w . p; its Hamiltonian H = h(mu) + w . p is constant along a solution (the
+  energy of ``Rod.equilibrium`` uses it), and mu(1) is still the derivative of the total
+  energy with respect to the tip pose (virtual work; tested by finite differences).
+* The chart. a = mu(0) still fixes the solution of an initial-value problem, so the
+  equilibria are still parameterised by a in R^6, and a is unique exactly where the extremal
+  is not abnormal. Abnormal extremals do not see the cost, so they are still the straight
+  rods, u2 = u3 = 0; but a straight rod is an equilibrium with weight only if it lies along
+  the weight (f' = -w_b must stay along e1): with the base not vertical no a is abnormal,
+  and with w_b along e1 the abnormal set is (a2, a3, a5, a6) = 0 as before. The chart test
+  (chart_nu2) measures the distance from a straight rod by (u2, u3, u2', u3')(0) and, with
+  weight, by the second derivatives the load gives at (a2, a3, a5, a6) = 0,
+  (u2'', u3'')(0) = (-w3 / c2, w2 / c3): nu^2 + (w3 / c2)^2 + (w2 / c3)^2. The weightless rod
+  with a = 0 is straight; with a load across the base the rod at a = 0 is curved (a rod
+  hanging from the tip gripper with a free base end), and the rod "at rest", carrying its
+  own weight at the base (the cantilever, tip wrench zero), is near
+  a_w = (L^2 / 2 e1 x w, L w) (``Rod.weight_wrench``), not 0.
+* The variational equations. A variation of a moves q by q eta (eta = J da in body
+  coordinates, its first three rows omega the rotation) and mu by M da; R -> R exp(omega^)
+  changes w_b by -omega x w_b, so f' gains omega x w_b and
+
+      M' = F M + Gamma J,   J' = G M + H J,   Gamma = [[0, 0], [-w_b^, 0]]
+
+  (Gamma J = (0; J_rot x w_b), _rhs_weight). J(0) = 0 and M(0) = I as before, and J(1) is
+  still the body Jacobian of the tip pose with respect to a (Theorem 8's analogue; tested by
+  finite differences).
+* What carries over. With the same K(mu) and P = M + K J / 2, d/dt (M^T J - J^T M - J^T K J)
+  gains J^T (Gamma^T - Gamma) J from M' and -J^T K(0, -w_b) J from mu' (K is linear in mu),
+  and Gamma^T - Gamma = [[0, w_b^], [w_b^, 0]] = K(0, -w_b): they cancel, so J^T P is still
+  symmetric (tested with weight). In the canonical coordinates (x, p) = (J, P), J' = G P +
+  (H - G K / 2) J is unchanged, so the B block is still G >= 0; P' = -C J - A^T P gains
+  (Gamma + K(0, -w_b) / 2) J = [[0, w_b^ / 2], [w_b^T / 2, 0]] J, so C gains the negative of
+  this symmetric matrix (the second variation of V, coupling rotation and translation;
+  indefinite, which Theorem 7's argument never needed). So the linearised system is Hamiltonian with B = G >= 0,
+  and everything above carries over word for word: the monotone crossings of W_S, Sylvester's
+  count with multiplicity, the far references, the start (W_0 = J P^-1 from 0 upwards until
+  the first pole of W_0) and the screening pass. Conjugate points are still the zeros of
+  det J (a Jacobi field vanishing at both ends), and no conjugate point on (0, 1] is still
+  necessary and sufficient for a strict local minimum of the total energy with both ends
+  clamped. What changed: the state (R is integrated, 12 more components in the verdict), the
+  chart's domain (above), and the dependence on the base pose (the verdict depends on the
+  direction of gravity in the base frame, no longer on a alone). A weightless rod passes
+  ``ci`` of length 3 and runs exactly the code of the paper's rod.
 """
 
 from __future__ import annotations

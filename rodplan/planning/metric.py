@@ -41,8 +41,10 @@ METRICS = ("stable", "chart")
 
 @functools.cache
 def _stable_scale(stiffness: tuple, length: float, moment_max: float,
-                  force_max: float) -> tuple:
-    rod = Rod(stiffness, 0.0, length)
+                  force_max: float, load: tuple = ()) -> tuple:
+    w = float(np.linalg.norm(load)) if load else 0.0
+    rod = (Rod(stiffness, 0.0, length) if w == 0.0 else
+           Rod(stiffness, 0.0, length, weight=w, gravity=np.asarray(load) / w))
     fc = FreeConf(rod)
     h = np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
     rng = np.random.default_rng(METRIC_SEED)
@@ -71,4 +73,6 @@ def chart_scale(rod: Rod, moment_max: float, force_max: float,
     if metric != "stable":
         raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
     c = tuple(float(x) for x in rod.stiffness)
-    return np.array(_stable_scale(c, float(rod.length), float(moment_max), float(force_max)))
+    load = () if rod.weightless else tuple(rod.load.tolist())  # with weight: its base-frame load
+    return np.array(_stable_scale(c, float(rod.length), float(moment_max), float(force_max),
+                                  load))

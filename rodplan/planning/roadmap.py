@@ -88,7 +88,9 @@ def key_of(problem: Problem, resolution: float, w: np.ndarray) -> dict:
     rod = problem.rod
     return {
         "rod": {"stiffness": [float(x) for x in rod.stiffness], "radius": float(rod.radius),
-                "length": float(rod.length)},
+                "length": float(rod.length),
+                # a rod with weight: its load in the base frame (absent without, as before)
+                **({} if rod.weightless else {"load": rod.load.round(12).tolist()})},
         "sampling": {"moment_max": float(problem.moment_max),
                      "force_max": float(problem.force_max)},
         "resolution": float(resolution),
