@@ -265,7 +265,6 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         return planar_problem_from_dict(data, base_dir, check_states=check_states)
     top = _mapping(data, "")
     from . import taskspace
-
     from .collision import obstacles_from_spec, pose_from_spec
     from .weight import weight_from_spec
 

@@ -1,8 +1,8 @@
 """``rodplan experiment NAME``: the paper's experiments.
 
 ``rodplan experiment connection [--pairs N] [--seed S] [--stiffness C1,C2,C3 ...] [--radius R]
-[--weight W] [--out DIR] [--processes P | --cluster ADDRESS] [--resume] [--quiet]``: the paper's Figure 7
-(:mod:`rodplan.experiments`), for one rod or a sweep over several (``--stiffness`` given
+[--weight W] [--out DIR] [--processes P | --cluster ADDRESS] [--resume] [--quiet]``: the paper's
+Figure 7 (:mod:`rodplan.experiments`), for one rod or a sweep over several (``--stiffness`` given
 several triples, or a grid: ``1,0.5:1:2,1:2`` is every combination of c2 in {0.5, 1, 2} and
 c3 in {1, 2}). Writes DIR/connection.csv and DIR/connection.png (both or neither) and prints a
 summary. Options are checked here, so a bad one is one line naming it, exit status 2.

@@ -126,10 +126,10 @@ A rod with weight (``ci`` = (1/c1, 1/c2, 1/c3, w1, w2, w3); tests/test_gravity.p
   (H - G K / 2) J is unchanged, so the B block is still G >= 0; P' = -C J - A^T P gains
   (Gamma + K(0, -w_b) / 2) J = [[0, w_b^ / 2], [w_b^T / 2, 0]] J, so C gains the negative of
   this symmetric matrix (the second variation of V, coupling rotation and translation;
-  indefinite, which Theorem 7's argument never needed). So the linearised system is Hamiltonian with B = G >= 0,
-  and everything above carries over word for word: the monotone crossings of W_S, Sylvester's
-  count with multiplicity, the far references, the start (W_0 = J P^-1 from 0 upwards until
-  the first pole of W_0) and the screening pass. Conjugate points are still the zeros of
+  indefinite, which Theorem 7's argument never needed). So the linearised system is
+  Hamiltonian with B = G >= 0, and everything above carries over word for word: the
+  monotone crossings of W_S, Sylvester's count with multiplicity, the far references, the
+  start (W_0 = J P^-1 from 0 upwards until the first pole of W_0) and the screening pass. Conjugate points are still the zeros of
   det J (a Jacobi field vanishing at both ends), and no conjugate point on (0, 1] is still
   necessary and sufficient for a strict local minimum of the total energy with both ends
   clamped. What changed: the state (R is integrated, 12 more components in the verdict), the
