@@ -119,23 +119,22 @@ A rod with weight (``ci`` = (1/c1, 1/c2, 1/c3, w1, w2, w3); tests/test_gravity.p
   (Gamma J = (0; J_rot x w_b), _rhs_weight). J(0) = 0 and M(0) = I as before, and J(1) is
   still the body Jacobian of the tip pose with respect to a (Theorem 8's analogue; tested by
   finite differences).
-* What carries over. With the same K(mu) and P = M + K J / 2, d/dt (M^T J - J^T M - J^T K J)
-  gains J^T (Gamma^T - Gamma) J from M' and -J^T K(0, -w_b) J from mu' (K is linear in mu),
-  and Gamma^T - Gamma = [[0, w_b^], [w_b^, 0]] = K(0, -w_b): they cancel, so J^T P is still
-  symmetric (tested with weight). In the canonical coordinates (x, p) = (J, P), J' = G P +
-  (H - G K / 2) J is unchanged, so the B block is still G >= 0; P' = -C J - A^T P gains
-  (Gamma + K(0, -w_b) / 2) J = [[0, w_b^ / 2], [w_b^T / 2, 0]] J, so C gains the negative of
-  this symmetric matrix (the second variation of V, coupling rotation and translation;
-  indefinite, which Theorem 7's argument never needed). So the linearised system is
-  Hamiltonian with B = G >= 0, and everything above carries over word for word: the
-  monotone crossings of W_S, Sylvester's count with multiplicity, the far references, the
-  start (W_0 = J P^-1 from 0 upwards until the first pole of W_0) and the screening pass. Conjugate points are still the zeros of
-  det J (a Jacobi field vanishing at both ends), and no conjugate point on (0, 1] is still
-  necessary and sufficient for a strict local minimum of the total energy with both ends
-  clamped. What changed: the state (R is integrated, 12 more components in the verdict), the
-  chart's domain (above), and the dependence on the base pose (the verdict depends on the
-  direction of gravity in the base frame, no longer on a alone). A weightless rod passes
-  ``ci`` of length 3 and runs exactly the code of the paper's rod.
+* What carries over. With the same K(mu) and P = M + K J / 2, d/dt (M^T J - J^T M - J^T K J) gains
+  J^T (Gamma^T - Gamma) J from M' and -J^T K(0, -w_b) J from mu' (K is linear in mu), and
+  Gamma^T - Gamma = [[0, w_b^], [w_b^, 0]] = K(0, -w_b): they cancel, so J^T P is still symmetric
+  (tested with weight). In the canonical coordinates (x, p) = (J, P), J' = G P + (H - G K / 2) J is
+  unchanged, so the B block is still G >= 0; P' = -C J - A^T P gains (Gamma + K(0, -w_b) / 2) J =
+  [[0, w_b^ / 2], [w_b^T / 2, 0]] J, so C gains the negative of this symmetric matrix (the second
+  variation of V, coupling rotation and translation; indefinite, which Theorem 7's argument never
+  needed). So the linearised system is Hamiltonian with B = G >= 0, and everything above carries
+  over word for word: the monotone crossings of W_S, Sylvester's count with multiplicity, the far
+  references, the start (W_0 = J P^-1 from 0 upwards until the first pole of W_0) and the
+  screening pass. Conjugate points are still the zeros of det J (a Jacobi field vanishing at both
+  ends), and no conjugate point on (0, 1] is still necessary and sufficient for a strict local
+  minimum of the total energy with both ends clamped. What changed: the state (R is integrated, 12
+  more components in the verdict), the chart's domain (above), and the dependence on the base pose
+  (the verdict depends on the direction of gravity in the base frame, no longer on a alone). A
+  weightless rod passes ``ci`` of length 3 and runs exactly the code of the paper's rod.
 """
 
 from __future__ import annotations
