@@ -335,3 +335,72 @@ def test_discrete_hessian_sweep_with_weight():
     check_records(records)
     s = summarise(records)
     assert s["compared"] >= 200 and s["stable"] >= 60 and s["unstable"] >= 60, s
+
+
+# ---------------------------------------------------------------- problem files
+STEEL_WIRE = __file__.replace("tests/test_gravity.py", "docs/steel_wire.yaml")
+
+
+def _wire(**change) -> dict:
+    import yaml
+
+    with open(STEEL_WIRE) as fh:
+        d = yaml.safe_load(fh)
+    for path, value in change.items():
+        node = d
+        keys = path.split("__")
+        for k in keys[:-1]:
+            node = node[k]
+        if value is None:
+            node.pop(keys[-1])
+        else:
+            node[keys[-1]] = value
+    return d
+
+
+def test_steel_wire_problem():
+    """rod.density with the material and radius gives the weight rho pi r^2 g0 (0.0605 N/m for
+    the steel wire, w L^3 / (E I) = 0.77), gravity and base_pose reach the Rod; rod.weight gives
+    the same rod. The start, the weight's own base wrench, is stable."""
+    from rodplan.problem import problem_from_dict
+
+    p = problem_from_dict(_wire(), check_states=False)
+    w = 7850 * np.pi * 0.0005**2 * 9.80665
+    assert p.rod.weight == pytest.approx(w, rel=1e-15)
+    assert p.rod.weight == pytest.approx(0.0605, abs=1e-4)
+    assert p.rod.weight * 0.5**3 / p.rod.stiffness[1] == pytest.approx(0.77, abs=0.005)
+    assert np.allclose(p.start, p.rod.weight_wrench(), atol=1e-6)
+    assert p.rod.is_stable(p.start)
+    q = problem_from_dict(_wire(rod__density=None, rod__weight=float(w),
+                                base_pose={"quaternion": [0.0, 0.0, 0.38268343, 0.92387953]}),
+                          check_states=False)
+    assert q.rod.weight == p.rod.weight
+    # a turn about the vertical leaves gravity along -z of the base frame
+    assert np.allclose(q.rod.load, p.rod.load, atol=1e-12)
+
+
+@pytest.mark.parametrize("change, key", [
+    (dict(rod__density=-1.0), "rod.density"),
+    (dict(rod__weight=0.06), "rod.density"),  # both given
+    (dict(gravity=[0, 0, 0]), "gravity"),
+    (dict(gravity="down"), "gravity"),
+    (dict(rod__density=None, rod__weight="heavy"), "rod.weight"),
+])
+def test_bad_weight_keys_are_one_line_errors(change, key):
+    from rodplan import ProblemError
+    from rodplan.problem import problem_from_dict
+
+    with pytest.raises(ProblemError) as e:
+        problem_from_dict(_wire(**change), check_states=False)
+    msg = str(e.value)
+    assert msg.startswith(key + ":") and "\n" not in msg, msg
+
+
+def test_density_needs_a_radius():
+    from rodplan import ProblemError
+    from rodplan.problem import problem_from_dict
+
+    d = _wire(rod__material=None, rod__radius=0.0)
+    d["rod"]["stiffness"] = [1.0, 1.0, 1.0]
+    with pytest.raises(ProblemError, match=r"^rod.radius: must be > 0 with rod.density"):
+        problem_from_dict(d, check_states=False)
