@@ -404,3 +404,27 @@ def test_density_needs_a_radius():
     d["rod"]["stiffness"] = [1.0, 1.0, 1.0]
     with pytest.raises(ProblemError, match=r"^rod.radius: must be > 0 with rod.density"):
         problem_from_dict(d, check_states=False)
+
+
+@pytest.mark.parametrize("text", ["-1", "heavy", "nan"])
+def test_experiment_weight_option_is_checked(tmp_path, capsys, text):
+    from rodplan.cli import main
+
+    out = tmp_path / "o"
+    assert main(["experiment", "connection", "--weight", text, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"rodplan: --weight: must be a finite number >= 0, got {text!r}\n", err
+    assert not out.exists()
+
+
+def test_bad_weight_in_a_plan_is_one_line(tmp_path, capsys):
+    import yaml
+
+    from rodplan.cli import main
+
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump(_wire(gravity=[0, 0, 0])))
+    assert main(["plan", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rodplan: gravity: must be three finite numbers, not all zero, got")
+    assert err.count("\n") == 1 and not (tmp_path / "o").exists()
