@@ -278,6 +278,9 @@ def problem_from_dict(data, base_dir: str | None = None, *, check_states: bool =
         base_pose = pose_from_spec(base_d, "base_pose", position_required=False)
     weight, gravity = weight_from_spec(rod_d, top, radius)  # rodplan.weight
     rod = Rod(stiffness, radius, length, weight=weight, gravity=gravity, base_pose=base_pose)
+    if strain_limit is not None and weight:  # the strains of a rod with weight (its load)
+        strain_limit = dataclasses.replace(strain_limit, load=tuple(rod.load.tolist()),
+                                           length=rod.length)
 
     if "sampling" in top:
         box = _mapping(top["sampling"], "sampling")

@@ -47,12 +47,20 @@ class StrainLimit:
     moment in the base frame (the balance of eq. (34): R m + p x R f is constant). So at each
     node the bending strain is radius * curvature = r sqrt(|m_w|^2 - m1^2) / c2, from the
     centre line alone, and the shear strain of twist is r |m1| / c1.
+
+    With weight (``load`` w per unit length in the base frame, ``length`` L; the nodes evenly
+    spaced on [0, L]) the force is F(s) = f(0) - w s and the moment about the base's origin
+    loses (int_0^s p) x w, so m_w(s) = m(0) - (int_0^s p) x w - p(s) x (f(0) - w s), the
+    integral by the trapezoidal rule on the nodes (relative error ~ (L / n)^2 / 12 in the
+    weight's part, 3e-5 at the STRAIN_NODES nodes).
     """
 
     radius: float
     stiffness: tuple
     limit: float
     key: str = "rod.material.yield_strain"
+    load: tuple = ()
+    length: float = 1.0
 
     def strains(self, A: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                       np.ndarray]:
@@ -60,7 +68,17 @@ class StrainLimit:
         of ``positions`` (k, n, 3) (base frame), where, and the shear strain of twist."""
         c1, c2, _ = self.stiffness
         M, F = A[:, None, :3], A[:, None, 3:]
-        mw = M - np.cross(positions, F)
+        if self.load:  # a rod with weight (class docstring)
+            w = np.asarray(self.load)
+            n = positions.shape[1]
+            s = np.linspace(0.0, self.length, n)
+            h = self.length / (n - 1)
+            ip = np.concatenate([np.zeros_like(positions[:, :1]),
+                                 np.cumsum(0.5 * h * (positions[:, 1:] + positions[:, :-1]),
+                                           axis=1)], axis=1)
+            mw = M - np.cross(ip, w) - np.cross(positions, F - s[None, :, None] * w)
+        else:
+            mw = M - np.cross(positions, F)
         m1sq = A[:, 0, None] ** 2
         bend = self.radius * np.sqrt(np.maximum(np.sum(mw * mw, axis=2) - m1sq, 0.0)) / c2
         i = np.argmax(bend, axis=1)

@@ -428,3 +428,42 @@ def test_bad_weight_in_a_plan_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("rodplan: gravity: must be three finite numbers, not all zero, got")
     assert err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_equilibria_at_with_weight():
+    """equilibria_at on a rod with weight (the tip map of the normalised rod keeps the load
+    w L^3 / max(c)): the stable equilibrium a tip came from is found again, and every answer
+    reaches the tip and is stable."""
+    rod = rodplan.Rod(C_ANISO, 0.0, 0.7, weight=2.0, base_pose=TILT)
+    a = POINTS[0] / np.r_[0.7, 0.7, 0.7, 0.49, 0.49, 0.49]
+    assert rod.is_stable(a)
+    b = rod.tip(a)
+    E = rod.equilibria_at(b, count=4)
+    assert len(E) >= 1
+    assert min(np.abs(e - a).max() for e in E) < 1e-6 * np.abs(a).max()
+    for e in E:
+        assert rod.equilibrium(e).stable
+        assert np.abs(rod.tip(e) - b).max() < 1e-7
+
+
+def test_strain_limit_with_weight():
+    """The surface strain of the strain limit, from the centre line alone, with the weight's
+    moment (taskspace.StrainLimit with ``load``): against the kernel's strains at the nodes
+    (radius x |(u2, u3)|), to the trapezoidal rule's accuracy (1e-4 at 51 nodes); without the
+    load the same formula is wrong by far more."""
+    from rodplan.taskspace import STRAIN_NODES, StrainLimit
+
+    c = (0.8, 1.0, 1.0)
+    rod = rodplan.Rod(c, 0.01, 0.7, weight=4.0, gravity=(0.2, -0.3, -1.0), base_pose=TILT)
+    A = POINTS / np.r_[0.7, 0.7, 0.7, 0.49, 0.49, 0.49]
+    pos = rod.centre_lines(A, STRAIN_NODES, rtol=1e-10)
+    heavy = StrainLimit(0.01, c, 1.0, load=tuple(rod.load), length=rod.length)
+    light = StrainLimit(0.01, c, 1.0)
+    for k, a in enumerate(A):
+        eq = rod.equilibrium(a, n=STRAIN_NODES)
+        exact = 0.01 * np.max(np.hypot(eq.strain[:, 1], eq.strain[:, 2]))
+        got = heavy.strains(a[None], pos[k][None])[0][0]
+        wrong = light.strains(a[None], pos[k][None])[0][0]
+        assert got == pytest.approx(exact, rel=1e-4)
+        assert abs(wrong - exact) > 100 * abs(got - exact)
