@@ -7,6 +7,9 @@ A physical rod of length L is the paper's unit rod, scaled exactly: with s = L t
 which leaves equations (24)-(26) unchanged (the stiffness c keeps its value). So a chart point
 a = (m, f) of the physical rod is a_unit = (L m, L^2 f) of the unit rod, the body Jacobian is
 J = diag(1, 1, 1, L, L, L) J_unit diag(L, L, L, L^2, L^2, L^2), and the energy is E_unit / L.
+A weight w per unit length (``weight`` along ``gravity``, expressed in the base frame through
+``base_pose``: ``Rod.load``) is the unit rod's w L^3 (df_unit/dt = L^3 df/ds), so shapes depend
+on the load only through w L^3 / c (the kernel's docstring, "A rod with weight").
 
 The chart (paper eq. (27)): a is in A iff (a2, a3, a5, a6) != 0. Numerically the test is
 ``nu(a) > CHART_TOL`` with
