@@ -59,7 +59,7 @@ def main() -> int:
         print(f"| {w:g} | {len(rows)} | {100 * rows[:, 15].mean():.1f} % | "
               f"{100 * rows[:, 16].mean():.1f} % | {len(fails)} of {nb} |")
     axes[0].set_ylabel("probability of connection")
-    axes[2].legend(fontsize=7, ncol=2, loc="upper right")
+    axes[0].legend(fontsize=7, ncol=2, loc="center right")  # the empty band between A and B
     fig.suptitle("Fig. 7 with weight: A-connection (solid) and B-connection (dashed), "
                  f"{', '.join(str(len(r)) for r in runs)} pairs; base horizontal, gravity -z",
                  fontsize=10)
