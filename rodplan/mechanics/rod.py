@@ -57,21 +57,7 @@ __all__ = ["ACCURATE_ATOL", "ACCURATE_RTOL", "CHART_TOL", "SCREEN_RTOL", "VERDIC
 
 def as_chart_points(a, name: str = "a") -> tuple[np.ndarray, bool]:
     """(6,) or (k, 6) array-like -> ((k, 6) float array, was_single). Raises on bad input."""
-    try:
-        arr = np.asarray(a, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"`{name}` must be an array of 6 numbers, got {a!r}") from None
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 6:
-        raise InvalidInputError(
-            f"`{name}` must have shape (6,) or (k, 6), got shape {np.shape(a)}"
-        )
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InvalidInputError(f"`{name}` must be finite, found {arr[tuple(bad)]} at {tuple(bad)}")
-    return np.ascontiguousarray(arr), single
+    return checks.chart_points(a, 6, name)
 
 
 def points_fast(A, name: str = "a") -> np.ndarray:
