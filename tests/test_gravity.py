@@ -467,3 +467,18 @@ def test_strain_limit_with_weight():
         wrong = light.strains(a[None], pos[k][None])[0][0]
         assert got == pytest.approx(exact, rel=1e-4)
         assert abs(wrong - exact) > 100 * abs(got - exact)
+
+
+def test_verdict_near_a_zero_with_weight():
+    """With a load across the rod a = 0 is in the chart (the rod hangs from the tip gripper,
+    curved by its weight): the verdict along a -> 0 does not change (here stable, for three
+    loads and five directions), and the discrete rod's Hessian agrees at a = 0."""
+    rng = np.random.default_rng(0)
+    D = rng.normal(size=(5, 6))
+    for w in (0.1, 1.0, 2.0):
+        rod = rodplan.Rod(C_ANISO, weight=w)
+        V = rod.is_stable(np.concatenate([e * D for e in (1e-1, 1e-3, 1e-5, 1e-7)]))
+        assert np.all(V == V[0]) and rod.is_stable(np.zeros(6)) == V[0]
+    recs = [compare(C_ANISO, np.zeros(6), n_segments=64, weight_kw=dict(weight=1.0))]
+    check_records(recs)
+    assert not recs[0]["excluded"] and recs[0]["discrete_stable"]
