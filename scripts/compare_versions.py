@@ -18,7 +18,8 @@ first on ``sys.path``, so the two versions never share a module. Each run dumps:
   byte, the arrays of shapes.npz, summary.json without its timings and work counts
   (``TIMING_KEYS``) and the problem file's absolute path.
 
-Arrays are compared bitwise (NaN equal to NaN, +0 and -0 told apart). Usage::
+Arrays are compared bitwise (NaN equal to NaN, +0 and -0 told apart); the output set's manifest
+(``.rodplan.json``) without its hash of summary.json, whose timings differ from run to run. Usage::
 
     python scripts/compare_versions.py OLD_REV [NEW_REV|WORKTREE] [--points 2500] [--seed 1]
         [--no-plans] [--keep DIR]
@@ -230,6 +231,13 @@ def compare(a: dict, b: dict) -> list[str]:
                     for t in PATH_KEYS:
                         j.get("problem", {}).pop(t, None)
                 ok = ja == jb
+            elif f == ".rodplan.json":
+                # the output set's manifest: a hash per file; summary.json's holds its timings
+                # (compared above without them), every other file is compared itself
+                ma, mb = (json.load(open(p)) for p in (x, y))
+                for m in (ma, mb):
+                    m.get("files", {}).pop("summary.json", None)
+                ok = ma == mb
             elif f.endswith(".npz"):
                 za, zb = np.load(x), np.load(y)
                 ok = set(za.files) == set(zb.files) and all(
