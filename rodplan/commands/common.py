@@ -59,6 +59,12 @@ def add_planning_options(p: argparse.ArgumentParser, *, time: str, seed: str, ou
     p.add_argument("--seed", metavar="N", help=seed)
     p.add_argument("--out", metavar="DIR", help=out)
     p.add_argument("--no-simplify", action="store_true", help=no_simplify)
+    add_resolution_and_quiet(p)
+
+
+def add_resolution_and_quiet(p: argparse.ArgumentParser) -> None:
+    """--resolution (the motion check's, in chart units) and --quiet, for every command that
+    checks motions (``plan``, ``benchmark``, ``roadmap build``)."""
     p.add_argument("--resolution", metavar="DA",
                    help="motion-check resolution in chart units (default: "
                         "rodplan.planning.validity.default_resolution)")

@@ -33,15 +33,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="nearest neighbours each milestone is joined to (default: "
                         "%(default)s)")
     jobopts.add_arguments(b, None, "worker processes (default: the cores, at most 2)",
-                          "chunk of milestones or edge")
+                          "milestone or edge chunk")
     b.add_argument("--seed", metavar="N", default="0",
                    help="random seed of the milestones (default: 0)")
-    b.add_argument("--resolution", metavar="DA",
-                   help="motion-check resolution in chart units (default: "
-                        "rodplan.planning.validity.default_resolution)")
     b.add_argument("--out", metavar="DIR",
                    help="output directory (default: out/<problem file name>-roadmap)")
-    b.add_argument("--quiet", action="store_true", help="no progress messages")
+    common.add_resolution_and_quiet(b)
 
 
 def run(args: argparse.Namespace) -> int:
