@@ -9,7 +9,8 @@ A class is named ``<stiffness>-<pair>-<scene>-r<radius>-<connection>``, e.g.
   bending axis, and one with c2 > c1 > c3); length 1, the paper's box |m| <= 2 pi, |f| <= 100.
 - pair: ``near`` (start and goal at most :data:`NEAR` apart in the chart), ``far`` (more than
   :data:`FAR` apart), ``pose`` (another stable equilibrium with the same gripper pose,
-  ``Rod.equilibria_at``); ``far40`` (three extra classes, :data:`EXTRA`): issue 13's recipe.
+  the first that ``rodplan.tipmap.iter_equilibria`` finds in the box); ``far40`` (three
+  extra classes, :data:`EXTRA`): issue 13's recipe.
 - scene: ``free``; ``sphere`` on the rod's shape halfway along the straight line (clear of
   the start and goal shapes); ``clutter``, 10 to 20 boxes in the rod's reach (the ball of radius
   L), none touching the start or goal shape; ``mesh``, a closed triangle mesh (an icosahedron
@@ -29,6 +30,7 @@ import numpy as np
 
 from .mechanics import Rod
 from .problem import Problem, problem_from_dict, state_verdict
+from .tipmap import iter_equilibria
 
 STIFFNESS = ((1.0, 1.0, 1.0), (1.0, 0.7, 1.6), (2.0, 1.0, 1.0), (1.0, 2.0, 0.6))
 PAIRS = ("near", "far", "pose")
@@ -41,6 +43,9 @@ FAR = 80.0
 #: candidate samples drawn per attempt, attempts per problem
 POOL = 4096
 ATTEMPTS = 40
+#: random starts of the search for a second equilibrium of a pose pair, after the tip map's
+#: (``rodplan.tipmap.iter_equilibria``)
+POSE_STARTS = 96
 
 
 def _fmt_c(c) -> str:
@@ -103,9 +108,12 @@ def _pair(rng, p: Problem, kind: str):
         return None
     a0 = S[0]
     if kind == "pose":
-        E = p.rod.equilibria_at(p.rod.tip(a0), count=2, rng=rng)
-        E = [e for e in E if np.linalg.norm(e - a0) > 1e-3 and np.all(np.abs(e) <= h)]
-        return (a0, E[0]) if E else None
+        # the first equilibrium found with a0's tip pose, other than a0 and in the box (the
+        # search stops there: equilibria_at would run all its starts to sort them by energy)
+        for e in iter_equilibria(p.rod, p.rod.tip(a0), rng=rng, random_starts=POSE_STARTS):
+            if np.linalg.norm(e - a0) > 1e-3 and np.all(np.abs(e) <= h):
+                return a0, e
+        return None
     if kind == "far40":
         S = S[:40]
         D = np.linalg.norm(S[:, None] - S[None], axis=2)
@@ -231,26 +239,50 @@ def write_class(name: str, seed: int, n: int, out_dir: str) -> list[str]:
     return paths
 
 
-def run_problems(paths: list[str], planners: list[str], time_limit: float, progress=None,
-                 **plan_kw):
-    """One plan() per (problem file, planner), seed = the file's seed, no simplification:
-    yields rows {class, problem, planner, solved (exactly), time_s, checks, motions}."""
+#: the columns of a run's row (:func:`run_one`)
+ROW = ("class", "problem", "planner", "solved", "time_s", "cpu_s", "wall_s", "clock", "checks",
+       "motions", "error")
+
+
+def run_one(path: str, planner: str, time_limit: float, problem=None, clock: str = "wall",
+            **plan_kw) -> dict:
+    """One plan() of the problem file ``path`` (``problem``: it, loaded) with ``planner``, the
+    file's seed, no simplification: its row {class, problem, planner, solved (exactly),
+    time_s (on ``clock``), cpu_s, wall_s, clock, checks, motions, error ("")}."""
     import os
 
     from .planning import plan
     from .problem import load_problem
 
+    if problem is None:
+        problem = load_problem(path)
+    r = plan(problem, planner=planner, time_limit=time_limit, simplify=False, clock=clock,
+             **plan_kw)
+    return {"class": os.path.basename(os.path.dirname(os.path.abspath(path))),
+            "problem": os.path.basename(path), "planner": planner, "solved": bool(r.exact),
+            "time_s": r.time_s, "cpu_s": r.cpu_s, "wall_s": r.wall_s, "clock": r.clock,
+            "checks": r.checks, "motions": r.motions, "error": ""}
+
+
+def run_problems(paths: list[str], planners: list[str], time_limit: float, progress=None,
+                 **plan_kw):
+    """:func:`run_one` per (problem file, planner): yields the rows."""
+    from .problem import load_problem
+
     for path in paths:
         problem = load_problem(path)
-        cls = os.path.basename(os.path.dirname(os.path.abspath(path)))
         for name in planners:
-            r = plan(problem, planner=name, time_limit=time_limit, simplify=False, **plan_kw)
-            yield {"class": cls, "problem": os.path.basename(path), "planner": name,
-                   "solved": bool(r.exact), "time_s": r.time_s, "checks": r.checks,
-                   "motions": r.motions}
+            r = run_one(path, name, time_limit, problem, **plan_kw)
+            yield r
             if progress is not None:
-                progress(f"{cls}/{os.path.basename(path)} {name}: "
-                         f"{'solved' if r.exact else 'not solved'} in {r.time_s:.2f} s")
+                progress(describe(r))
+
+
+def describe(r: dict) -> str:
+    """A row in one line, for progress."""
+    what = (f"error: {r['error']}" if r.get("error") else
+            f"{'solved' if r['solved'] else 'not solved'} in {float(r['time_s']):.2f} s")
+    return f"{r['class']}/{r['problem']} {r['planner']}: {what}"
 
 
 def summarize(rows: list[dict], time_limit: float) -> list[dict]:

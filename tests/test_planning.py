@@ -38,6 +38,7 @@ def far():
 
 # ---- registry ----
 def test_registry_has_the_planners():
+    assert registry.REQUIRED == tuple(REQUIRED)  # the contract's twelve
     names = registry.planners()
     for n in REQUIRED:
         assert n in names and issubclass(names[n], ob.Planner)

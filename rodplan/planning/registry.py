@@ -26,6 +26,11 @@ EXCLUDED = {
                 "(OMPL's own warning; the process dies with SIGSEGV)",
 }
 
+#: the named planners every release must run (tests/test_planning.py solves configs/figure1.yaml
+#: with each; scripts/bench_classes.py --planners required runs them over the problem classes)
+REQUIRED = ("PRM", "LazyPRM", "RRTConnect", "PRMstar", "LazyPRMstar", "RRT", "RRTstar",
+            "BITstar", "KPIECE1", "SBL", "EST", "BiEST")
+
 #: lazy roadmap planners: they take milestones from the plain state sampler and check them
 #: only when a path through them is tried; with about 2 % of the paper's box stable, most
 #: milestones are invalid and a path of valid ones can take very long to appear (LazyPRM

@@ -47,6 +47,7 @@ from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
 from .bconnection import set_b_range
+from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .goal import PoseGoalRegion
 from .metric import chart_scale
 from .registry import VALID_MILESTONES, make_planner, set_params
@@ -113,7 +114,9 @@ class PlanResult:
         solved: a path was found (OMPL's sense: exact or approximate); exact: it ends at the
             goal (within OMPL's goal threshold, here the goal state itself).
         status: OMPL's status string of the last leg; message: why not solved, or "".
-        planner, seed, time_s: planner name, the seed used, planning time [s] (all legs).
+        planner, seed, time_s: planner name, the seed used, planning time [s] (all legs) on
+            the run's ``clock`` ('wall' or 'cpu', :mod:`.clock`); wall_s, cpu_s: the same
+            planning time on the wall clock and in this process's CPU time.
         simplify_s, output_s: time [s] spent simplifying and producing the outputs.
         waypoints: (w, 6) the path's vertices (after simplification).
         path: (k, 6) the dense path; is_waypoint: (k,) bool; s: (k,) in [0, 1] by chart length.
@@ -156,6 +159,9 @@ class PlanResult:
     local_connection: str = "A"
     load_s: float = 0.0
     joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    clock: str = "wall"
+    wall_s: float = 0.0
+    cpu_s: float = 0.0
 
     @property
     def checks_per_second(self) -> float:
@@ -235,8 +241,9 @@ class _Run:
         self.t_start = time.perf_counter()
         self._next_report = 1.0
         self.phase = "planning"
-        if progress is not None:
-            self.checker.on_batch = self._report
+        #: the checker's hook between legs (a leg with the CPU clock wraps it in a CpuWatch)
+        self._on_batch = self._report if progress is not None else None
+        self.checker.on_batch = self._on_batch
 
     def _report(self) -> None:
         """Progress about once a second (called after every FREECONF batch)."""
@@ -251,17 +258,21 @@ class _Run:
         """The query's start and goal, for the milestone samplers' query bias."""
         self.query[:] = [np.asarray(a0, dtype=float), np.asarray(a1, dtype=float)]
 
-    def ptc(self, seconds: float):
-        """A timed termination condition, set at once if a callback raises.
+    def ptc(self, seconds: float, clock: str = "wall"):
+        """A timed termination condition, set at once if a callback raises; with the CPU
+        clock its wall time is a safety cap and a :class:`.clock.CpuWatch` on the checker's
+        batches sets it once ``seconds`` of CPU time are spent.
 
         No Python function goes into it: OMPL evaluates termination conditions in other
         threads too (PRM's solution checker, periodic conditions), and a thread waiting for
         the GIL while the main thread joins it would deadlock.
         """
-        ptc = ob.timedPlannerTerminationCondition(ompl_seconds(seconds))
+        ptc = ob.timedPlannerTerminationCondition(ompl_seconds(ompl_limit(clock, seconds)))
         self.checker.on_error = ptc.terminate
         if self.checker.error is not None:
             ptc.terminate()
+        if clock == "cpu":
+            self.checker.on_batch = CpuWatch(seconds, ptc.terminate, self._on_batch)
         return ptc
 
     def reraise(self) -> None:
@@ -269,7 +280,7 @@ class _Run:
             raise self.checker.error
 
     def solve_leg(self, a0, a1, planner_name: str, params: dict, seconds: float,
-                  region=None):
+                  region=None, clock: str = "wall"):
         """(status string, exact, path (k, 6) or None, goal distance). With ``region`` (a
         ``rodplan.taskspace.Resolved`` gripper pose) the goal is its PoseGoalRegion, and the
         goal distance is the pose distance of the path's end."""
@@ -296,7 +307,7 @@ class _Run:
             planner = make_planner(planner_name, self.si, params)
         set_b_range(planner, planner_name, params, self)
         planner.setProblemDefinition(pdef)
-        ptc = self.ptc(seconds)
+        ptc = self.ptc(seconds, clock)
         try:
             planner.setup()
             status = planner.solve(ptc)
@@ -304,6 +315,8 @@ class _Run:
             raise
         except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
             raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
+        finally:
+            self.checker.on_batch = self._on_batch
         self.checker.on_error = None
         self.reraise()
         text = status.asString() if hasattr(status, "asString") else str(status)
@@ -352,7 +365,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
          seed: int | None = None, simplify: bool = True, resolution: float | None = None,
          progress: Callable[[str], None] | None = None, simplify_time: float | None = None,
          stride: int | None = None, first_solution: bool = False,
-         metric: str = "stable", roadmap=None) -> PlanResult:
+         metric: str = "stable", roadmap=None, clock: str = "wall") -> PlanResult:
     """Plan a path for ``problem`` with an OMPL geometric planner (module docstring).
 
     Args:
@@ -373,6 +386,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it,
             (for PRM on another problem) checking it again, and making the planner's graph
             from it are timed apart, in ``load_s``.
+        clock: what ``time_limit`` and ``time_s`` count: "wall" (elapsed time) or "cpu" (this
+            process's CPU time, all threads; with a wall-time cap of ``clock.WALL_CAP`` times
+            the limit), :mod:`.clock`.
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
@@ -389,6 +405,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         seed = int(np.random.default_rng().integers(0, SEED_MAX + 1))
     seed = checks.seed(seed, "`seed`")
     res = check_resolution(problem, resolution)
+    clock = check_clock(clock)
 
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
@@ -403,7 +420,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         load_s = time.perf_counter() - t0
     result = PlanResult(solved=False, exact=False, status="", planner=name, seed=seed,
                         time_s=0.0, resolution=res, local_connection=problem.local_connection,
-                        load_s=load_s)
+                        load_s=load_s, clock=clock)
 
     legs = [problem.start, *problem.goals]
     regions = goal_regions(problem)  # a leg ending at a gripper pose: any of its equilibria
@@ -412,12 +429,15 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     exact_legs = 0
     for k in range(n_legs):
         left = limit - result.time_s
-        t0 = time.perf_counter()
+        watch = Stopwatch()
         status, exact, P, gdist, path = run.solve_leg(
-            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3), regions[k])
+            legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3), regions[k],
+            clock)
         if P is not None and regions[k] is not None:
             legs[k + 1] = P[-1]  # the equilibrium reached; the next leg starts there
-        result.time_s += time.perf_counter() - t0
+        result.wall_s += watch.wall_s
+        result.cpu_s += watch.cpu_s
+        result.time_s = result.cpu_s if clock == "cpu" else result.wall_s
         result.status, result.goal_distance = status, gdist
         if P is None:
             result.message = f"no path found for leg {k + 1} of {n_legs} ({status})"
