@@ -216,27 +216,47 @@ def rod_of(name: str) -> Rod:
     return Rod(c, r, 1.0)
 
 
-def write_class(name: str, seed: int, n: int, out_dir: str) -> list[str]:
-    """Problems 0..n-1 of class ``name`` as ``out_dir/name/pKK.yaml``; the paths."""
+def write_class(name: str, seed: int, n: int, out_dir: str) -> tuple[list[str], list[int]]:
+    """``n`` problems of class ``name`` as ``out_dir/name/pKK.yaml``, KK the problem's number k
+    = 0, 1, ...: a k of which :func:`make_problem` finds no problem is left out and the next
+    tried, up to ``n`` such misses (then RuntimeError; the files found are written). A file
+    already there from the same seed is kept (problem k depends only on the seed, the class and
+    k, so a rerun continues an interrupted one). Returns (the paths, the numbers left out)."""
     import os
 
     import yaml
 
     d = os.path.join(out_dir, name)
     os.makedirs(d, exist_ok=True)
-    paths = []
-    for k in range(n):
-        prob = make_problem(name, seed, k)
+    paths, missed = [], []
+    k = 0
+    while len(paths) < n:
         path = os.path.join(d, f"p{k:02d}.yaml")
-        text = (f"# class {name}, problem {k}, made by scripts/make_planning_classes.py "
-                f"--seed {seed}\n" + yaml.safe_dump(prob, default_flow_style=None,
-                                                     sort_keys=False))
+        head = (f"# class {name}, problem {k}, made by scripts/make_planning_classes.py "
+                f"--seed {seed}\n")
+        if os.path.exists(path):
+            with open(path) as f:
+                if f.readline() == head:
+                    paths.append(path)
+                    k += 1
+                    continue
+        try:
+            prob = make_problem(name, seed, k)
+        except RuntimeError:
+            missed.append(k)
+            if len(missed) > n:
+                raise RuntimeError(f"class {name}: {len(paths)} problems found, numbers "
+                                   f"{missed} not found in {ATTEMPTS} attempts each") from None
+            k += 1
+            continue
+        text = head + yaml.safe_dump(prob, default_flow_style=None, sort_keys=False)
         tmp = path + ".tmp"
         with open(tmp, "w") as f:
             f.write(text)
         os.replace(tmp, path)
         paths.append(path)
-    return paths
+        k += 1
+    return paths, missed
 
 
 #: the columns of a run's row (:func:`run_one`)
@@ -247,7 +267,8 @@ ROW = ("class", "problem", "planner", "solved", "time_s", "cpu_s", "wall_s", "cl
 def run_one(path: str, planner: str, time_limit: float, problem=None, clock: str = "wall",
             **plan_kw) -> dict:
     """One plan() of the problem file ``path`` (``problem``: it, loaded) with ``planner``, the
-    file's seed, no simplification: its row {class, problem, planner, solved (exactly),
+    file's seed, no simplification, optimizing planners stopped at their first solution (the
+    time to a path is what the table compares): its row {class, problem, planner, solved (exactly),
     time_s (on ``clock``), cpu_s, wall_s, clock, checks, motions, error ("")}."""
     import os
 
@@ -257,7 +278,7 @@ def run_one(path: str, planner: str, time_limit: float, problem=None, clock: str
     if problem is None:
         problem = load_problem(path)
     r = plan(problem, planner=planner, time_limit=time_limit, simplify=False, clock=clock,
-             **plan_kw)
+             first_solution=True, **plan_kw)
     return {"class": os.path.basename(os.path.dirname(os.path.abspath(path))),
             "problem": os.path.basename(path), "planner": planner, "solved": bool(r.exact),
             "time_s": r.time_s, "cpu_s": r.cpu_s, "wall_s": r.wall_s, "clock": r.clock,

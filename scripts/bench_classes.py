@@ -43,15 +43,22 @@ def read_rows(path: str) -> list[dict]:
         return [r for r in csv.DictReader(f) if None not in r.values() and None not in r]
 
 
+def _exists(path: str) -> bool:
+    """The CSV exists and is not empty; one of other columns is refused."""
+    if not (os.path.exists(path) and os.path.getsize(path) > 0):
+        return False
+    with open(path, newline="") as f:
+        header = next(csv.reader(f), [])
+    if tuple(header) != pc.ROW:
+        _fail(f"--csv {path}: its columns {','.join(header)} are not this script's "
+              f"({','.join(pc.ROW)}); give another file")
+    return True
+
+
 def open_csv(path: str):
-    """The CSV opened for appending, with its header (written if new; a file of other columns
-    is refused) and a line cut off by a kill removed."""
-    if os.path.exists(path) and os.path.getsize(path) > 0:
-        with open(path, newline="") as f:
-            header = next(csv.reader(f), [])
-        if tuple(header) != pc.ROW:
-            _fail(f"--csv {path}: its columns {','.join(header)} are not this script's "
-                  f"({','.join(pc.ROW)}); give another file")
+    """The CSV opened for appending, with its header (written if new) and a line cut off by
+    a kill removed."""
+    if _exists(path):
         with open(path, "rb+") as f:  # drop a last line without its newline (a kill mid-write)
             data = f.read()
             if not data.endswith(b"\n"):
@@ -124,13 +131,13 @@ def _on_sigterm(signum, frame):
 
 def run(args, planners: list[str]) -> int:
     done = set()
-    if os.path.exists(args.csv) and os.path.getsize(args.csv) > 0:
+    if _exists(args.csv):
         done = {(r["class"], r["problem"], r["planner"]) for r in read_rows(args.csv)}
     todo = tasks(args.dirs, planners, args.problems, args.order, done)
     print(f"{len(todo)} runs to do ({len(done)} already in {args.csv}), {args.time:g} s "
           f"{args.clock} time each, {args.processes} process(es)", file=sys.stderr, flush=True)
     f, w = open_csv(args.csv)
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     run1 = functools.partial(run_task, time_limit=args.time, clock=args.clock,
                              metric=args.metric)
     pool = None
@@ -161,6 +168,7 @@ def run(args, planners: list[str]) -> int:
             pool.terminate()
             pool.join()
         f.close()
+        signal.signal(signal.SIGTERM, sigterm)
     return 0
 
 

@@ -6,7 +6,8 @@
 ``--classes`` takes comma-separated names or shell patterns (fnmatch; default: all 195
 classes). Each class is a directory ``OUT/<class>/`` of files ``pKK.yaml``; ``rodplan
 benchmark OUT/<class>`` runs one class. Problem k of a class depends only on the seed, the class
-and k.
+and k; a k with no problem found (in 40 attempts) is left out and the next k tried. Files
+already written with the same seed are kept, so a rerun continues an interrupted run.
 """
 
 from __future__ import annotations
@@ -40,11 +41,12 @@ def main(argv=None) -> None:
     for name in select(args.classes):
         t0 = time.perf_counter()
         try:
-            write_class(name, args.seed, args.problems, args.out)
-        except RuntimeError as e:  # the problems before the one not found are written
+            _, missed = write_class(name, args.seed, args.problems, args.out)
+        except RuntimeError as e:  # the problems found are written
             print(f"{name}: FAILED: {e}", flush=True)
             continue
-        print(f"{name}: {args.problems} problems in {time.perf_counter() - t0:.1f} s", flush=True)
+        print(f"{name}: {args.problems} problems in {time.perf_counter() - t0:.1f} s"
+              + (f" (numbers {missed} not found, left out)" if missed else ""), flush=True)
 
 
 if __name__ == "__main__":

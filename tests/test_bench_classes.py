@@ -4,20 +4,26 @@ the CSV (and repairs a line cut off by a kill), worker processes, Ctrl-C."""
 from __future__ import annotations
 
 import csv
+import importlib.util
 import os
 import signal
 import subprocess
 import sys
 import time
 
+import pytest
+
 from rodplan.problem_classes import ROW, class_name, write_class
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "..", "scripts", "bench_classes.py")
+NAME = class_name((1.0, 1.0, 1.0), "near", "free", 0.0, "A")
 
 
-def _bench(*args, **kw):
-    return subprocess.run([sys.executable, SCRIPT, *map(str, args)], capture_output=True,
-                          text=True, timeout=300, **kw)
+def _script():
+    spec = importlib.util.spec_from_file_location("bench_classes", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def _rows(path):
@@ -25,43 +31,66 @@ def _rows(path):
         return list(csv.DictReader(f))
 
 
-def test_bench_classes_resumes_and_runs_in_processes(tmp_path):
-    name = class_name((1.0, 1.0, 1.0), "near", "free", 0.0, "A")
-    write_class(name, 3, 2, str(tmp_path))
-    d, out = tmp_path / name, tmp_path / "runs.csv"
+@pytest.fixture(scope="module")
+def two_problems(tmp_path_factory):
+    root = tmp_path_factory.mktemp("classes")
+    write_class(NAME, 3, 2, str(root))
+    return root / NAME
+
+
+def test_bench_classes_resumes(two_problems, tmp_path, capsys):
+    bench, d, out = _script(), str(two_problems), tmp_path / "runs.csv"
     # a CSV whose last line a kill cut off: the line is dropped, the header kept
-    out.write_text(",".join(ROW) + "\n" + f"{name},p00.yaml,PR")
-    res = _bench(d, "--planners", "PRM", "--problems", 1, "--time", 5, "--csv", out)
-    assert res.returncode == 0, res.stderr
+    out.write_text(",".join(ROW) + "\n" + f"{NAME},p00.yaml,PR")
+    assert bench.main([d, "--planners", "PRM", "--problems", "1", "--time", "5",
+                       "--csv", str(out)]) == 0
     (first,) = _rows(out)
-    assert (first["class"], first["problem"], first["planner"]) == (name, "p00.yaml", "PRM")
+    assert (first["class"], first["problem"], first["planner"]) == (NAME, "p00.yaml", "PRM")
     assert first["clock"] == "cpu" and first["time_s"] == first["cpu_s"]
     assert first["solved"] == "True" and float(first["cpu_s"]) <= 5.0 and not first["error"]
-    # the rest in two processes; PRM on p00 is not run again
-    res = _bench(d, "--planners", "PRM,RRTConnect", "--time", 5, "--csv", out, "--processes", 2)
-    assert res.returncode == 0, res.stderr
-    assert "3 runs to do (1 already in" in res.stderr
+    # PRM on p00 is not run again
+    assert bench.main([d, "--planners", "PRM,LazyPRM", "--problems", "1", "--time", "5",
+                       "--csv", str(out), "--clock", "wall"]) == 0
+    assert "1 runs to do (1 already in" in capsys.readouterr().err
     rows = _rows(out)
-    assert rows[0] == first
-    assert sorted((r["problem"], r["planner"]) for r in rows) == [
+    assert rows[0] == first and [(r["planner"], r["clock"]) for r in rows] == [
+        ("PRM", "cpu"), ("LazyPRM", "wall")]
+    assert bench.main([d, "--planners", "PRM,LazyPRM", "--problems", "1", "--csv",
+                       str(out)]) == 0
+    assert "0 runs to do (2 already in" in capsys.readouterr().err and len(_rows(out)) == 2
+    assert bench.main(["--table", str(out), "--time", "5"]) == 0
+    assert f"| {NAME} | 1 |" in capsys.readouterr().out
+    # a CSV of other columns is refused, in one line
+    other = tmp_path / "other.csv"
+    other.write_text("a,b\n1,2\n")
+    with pytest.raises(SystemExit) as e:
+        bench.main([d, "--csv", str(other)])
+    assert e.value.code == 2 and "its columns a,b are not" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_bench_classes_in_processes(two_problems, tmp_path):
+    out = tmp_path / "runs.csv"
+    res = subprocess.run([sys.executable, SCRIPT, str(two_problems), "--planners",
+                          "PRM,RRTConnect", "--time", "5", "--csv", str(out), "--processes", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert sorted((r["problem"], r["planner"]) for r in _rows(out)) == [
         ("p00.yaml", "PRM"), ("p00.yaml", "RRTConnect"), ("p01.yaml", "PRM"),
         ("p01.yaml", "RRTConnect")]
-    res = _bench(d, "--planners", "PRM,RRTConnect", "--time", 5, "--csv", out)
-    assert res.returncode == 0 and "0 runs to do (4 already in" in res.stderr
-    assert len(_rows(out)) == 4
-    res = _bench("--table", out, "--time", 5)
-    assert res.returncode == 0 and f"| {name} | 2 |" in res.stdout, res.stdout
 
 
+@pytest.mark.slow
 def test_bench_classes_ctrl_c_keeps_the_finished_rows(tmp_path):
     """SIGINT during a run: the process ends at once (status 130), the CSV holds the header
-    and no half row, and the same command runs the lost run again."""
+    and no half row."""
     d = tmp_path / "c"
     d.mkdir()
     src = os.path.join(os.path.dirname(__file__), "..", "configs", "figure1.yaml")
-    (d / "p00.yaml").write_text(open(src).read())
+    with open(src) as f:
+        (d / "p00.yaml").write_text(f.read())
     out = tmp_path / "runs.csv"
-    # PRMstar optimizes to its limit: a run of 60 s of CPU, interrupted after a second or two
+    # PRMstar optimizes to its limit: a run of 60 s of CPU, interrupted after 2 s
     p = subprocess.Popen([sys.executable, SCRIPT, str(d), "--planners", "PRMstar", "--time",
                           "60", "--csv", str(out)], stderr=subprocess.PIPE, text=True)
     try:
@@ -76,3 +105,30 @@ def test_bench_classes_ctrl_c_keeps_the_finished_rows(tmp_path):
         p.kill()
         p.stderr.close()
     assert out.read_bytes() == (",".join(ROW) + "\r\n").encode()
+
+
+def test_write_class_skips_a_missing_number_and_keeps_files(tmp_path, monkeypatch):
+    """write_class: a k without a problem is left out and the next k tried; files of the same
+    seed are kept on a rerun, those of another seed made again."""
+    from rodplan import problem_classes as pc
+
+    made = []
+
+    def fake(name, seed, k):
+        made.append((seed, k))
+        if k == 1:
+            raise RuntimeError("none found")
+        return {"k": k, "seed": seed}
+
+    monkeypatch.setattr(pc, "make_problem", fake)
+    paths, missed = pc.write_class(NAME, 3, 3, str(tmp_path))
+    assert [os.path.basename(p) for p in paths] == ["p00.yaml", "p02.yaml", "p03.yaml"]
+    assert missed == [1] and made == [(3, 0), (3, 1), (3, 2), (3, 3)]
+    made.clear()
+    assert pc.write_class(NAME, 3, 3, str(tmp_path)) == (paths, [1]) and made == [(3, 1)]
+    made.clear()
+    pc.write_class(NAME, 4, 1, str(tmp_path))
+    assert made == [(4, 0)] and "--seed 4\n" in open(paths[0]).readline()
+    monkeypatch.setattr(pc, "make_problem", lambda *a: (_ for _ in ()).throw(RuntimeError()))
+    with pytest.raises(RuntimeError, match="0 problems found"):
+        pc.write_class(NAME, 5, 2, str(tmp_path))

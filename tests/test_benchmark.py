@@ -226,7 +226,7 @@ def test_benchmark_of_a_class_directory(tmp_path, capsys):
     from rodplan.problem_classes import class_name, write_class
 
     name = class_name((1.0, 1.0, 1.0), "near", "free", 0.0, "A")
-    (path,) = write_class(name, 3, 1, str(tmp_path))
+    (path,), _ = write_class(name, 3, 1, str(tmp_path))
     out = tmp_path / "o"
     assert main(["benchmark", os.path.dirname(path), "--planners", "LazyPRM,RRTConnect",
                  "--out", str(out), "--quiet"]) == 0
