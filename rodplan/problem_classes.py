@@ -43,9 +43,9 @@ FAR = 80.0
 #: candidate samples drawn per attempt, attempts per problem
 POOL = 4096
 ATTEMPTS = 40
-#: random starts of the search for a second equilibrium of a pose pair, after the tip map's
-#: (``rodplan.tipmap.iter_equilibria``)
-POSE_STARTS = 96
+#: starts (the tip map's samples nearest to the pose) of the search for a pose pair's second
+#: equilibrium (``rodplan.tipmap.iter_equilibria``)
+POSE_STARTS = 32
 
 
 def _fmt_c(c) -> str:
@@ -108,9 +108,11 @@ def _pair(rng, p: Problem, kind: str):
         return None
     a0 = S[0]
     if kind == "pose":
-        # the first equilibrium found with a0's tip pose, other than a0 and in the box (the
-        # search stops there: equilibria_at would run all its starts to sort them by energy)
-        for e in iter_equilibria(p.rod, p.rod.tip(a0), rng=rng, random_starts=POSE_STARTS):
+        # the first equilibrium found with a0's tip pose, other than a0 and in the box, from
+        # the tip map's POSE_STARTS samples nearest to the pose (equilibria_at would run all
+        # its 96 map and 96 random starts to sort the answers by energy: 15-20 s of CPU for
+        # a pose of c = (2, 1, 1) without a second equilibrium in the box, against 0.1 s)
+        for e in iter_equilibria(p.rod, p.rod.tip(a0), starts=POSE_STARTS):
             if np.linalg.norm(e - a0) > 1e-3 and np.all(np.abs(e) <= h):
                 return a0, e
         return None
