@@ -202,12 +202,13 @@ class _Run:
         #: (plan(roadmap=...)); every leg is a query on that planner
         self.roadmap_data = None
         self.roadmap_planner = None
-        #: chart points of the current query (start, goal): the lazy planners' query bias
+        #: chart points of the current query (start, goal): the valid samplers' query bias
         self.query: list[np.ndarray] = []
         self._goals = []
 
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart)
+            s.near = self.query
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
 
@@ -226,7 +227,6 @@ class _Run:
 
             def alloc_uniform(space):
                 s = ValidUniformStateSampler(space, alloc(self.si))
-                s.near = self.query
                 self.samplers.append(s)
                 return s
 

@@ -48,9 +48,10 @@ __all__ = ["DEFAULT_RESOLUTION", "DEFAULT_STRIDE", "MOTION_EMA", "MOTION_SCREEN_
 SAMPLE_BATCH = 128
 #: batches tried before ``sample`` gives up (OMPL's UniformValidStateSampler tries 100 states)
 SAMPLE_MAX_BATCHES = 50
-#: every QUERY_SHARE-th milestone of the lazy planners is drawn near a query state, within
-#: QUERY_REACH times the space's extent (ValidUniformStateSampler; 0: no query bias)
-QUERY_SHARE = 10
+#: every QUERY_SHARE-th valid sample (PRM's and PRMstar's milestones, the lazy planners'
+#: through ValidUniformStateSampler) is drawn near a query state, within QUERY_REACH times
+#: the space's extent (BatchValidStateSampler.sample; 0: no query bias)
+QUERY_SHARE = 3
 QUERY_REACH = 0.05
 
 
@@ -149,8 +150,22 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         self.h = np.asarray(half_widths, dtype=float)
         self.rng = rng
         self.queue: deque[np.ndarray] = deque()
+        #: chart points of the current query (plan() sets them): the query bias
+        self.near: list[np.ndarray] = []
+        self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
+        self._count = 0
+        self._work = ob.State(si.getStateSpace())
 
     def _sample(self, state) -> bool:
+        self._count += 1
+        if self.near and QUERY_SHARE and self._count % QUERY_SHARE == 0:
+            a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
+            self.chart.set_state(self._work, a)
+            # log-uniform in (reach / 16, reach]: milestones at every scale around the query
+            # state, so a chain of them can lead out of a thin part of the stable set
+            reach = self.reach * 2.0 ** (-4.0 * self.rng.random())
+            if self._sample_near(state, self._work, reach):
+                return True
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
                 break
@@ -190,31 +205,21 @@ class ValidUniformStateSampler(ob.StateSampler):
     For the lazy roadmap planners (``registry.VALID_MILESTONES``), which take their milestones
     from the plain state sampler and check them only when a path through them is tried.
 
-    Query bias: every ``1 / QUERY_SHARE``-th sample is a valid state near one of the query's
-    states (``near``, chart points: the leg's start and goal, set by plan()), within a cube of
-    half width ``QUERY_REACH`` times the space's extent (in the planner's coordinates).
-    LazyPRM joins a new milestone to its few nearest milestones only, so a start or goal at
-    the fringe of the stable set, where milestones are sparse, is rarely anyone's nearest
-    neighbour: once its first edges fail their checks it stays alone, and the planner runs
-    to its time limit sampling milestones elsewhere (:mod:`.metric` has the measurements).
+    The query bias is the valid sampler's (``BatchValidStateSampler``: every
+    ``QUERY_SHARE``-th sample near the query's start or goal). LazyPRM joins a new milestone
+    to its few nearest milestones only, so a start or goal at the fringe of the stable set,
+    where milestones are sparse, is rarely anyone's nearest neighbour: once its first edges
+    fail their checks it stays alone, and the planner runs to its time limit sampling
+    milestones elsewhere (:mod:`.metric` has the measurements). PRM's milestones come from
+    the valid sampler directly, with the same bias.
     """
 
     def __init__(self, space, valid: BatchValidStateSampler):
         super().__init__(space)
         self.valid = valid
         self.plain = space.allocDefaultStateSampler()
-        self.reach = QUERY_REACH * space.getMaximumExtent()
-        self.near: list[np.ndarray] = []
-        self._count = 0
-        self._work = ob.State(space)
 
     def sampleUniform(self, state):  # noqa: N802 - OMPL's name
-        self._count += 1
-        if self.near and QUERY_SHARE and self._count % QUERY_SHARE == 0:
-            a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
-            self.valid.chart.set_state(self._work, a)
-            if self.valid.sampleNear(state, self._work, self.reach):
-                return
         if not self.valid.sample(state):
             self.plain.sampleUniform(state)
 
