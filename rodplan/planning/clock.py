@@ -13,13 +13,19 @@ every FREECONF batch in the main thread (every planner checks states or motions 
 it reads ``time.process_time()`` at most every :data:`POLL_S` of wall time (one read costs about
 3 us, a single state check 20-60 us) and calls the condition's ``terminate()`` once the CPU
 time is spent. The planner then stops at its next test of the condition, after the check in
-progress (one straight-line motion check takes milliseconds; one B-edge up to about a second).
+progress (one straight-line motion check takes milliseconds; one B-edge up to about a second:
+10 s limits ended at 10.00 s of CPU with A and up to 10.72 s with B). A loop of OMPL's that
+does not test the condition runs past either clock's limit (RRTConnect's connect step: with
+a range of 1e-3 on configs/far.yaml it ran on for minutes).
 
-Why not ``ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(fn)[, period])``:
-it works in the 1.7.0 bindings (the callback takes the GIL with PyGILState_Ensure; PRMstar on
-configs/figure1.yaml with a 2 s CPU limit ran 2.6-2.8 s of CPU with or without a period), but
-with a period a second thread calls Python every period and is joined when the condition is
-destroyed, from the main thread holding the GIL: the deadlock above, whenever the two meet.
+Why not ``ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(fn)[, period])``
+(the 1.7.0 bindings refuse a plain Python function there): both run (PRMstar on
+configs/figure1.yaml with 2 s of CPU, three runs each; the callback takes the GIL,
+PyGILState_Ensure, and with a period fn is called from a thread of its own), but a Python
+function evaluated in another thread (the periodic condition's, PRM's solution checker) waits
+for the GIL, which the main thread holds inside ``solve()`` and while it joins that thread
+(the end of PRM's solve, the periodic condition's destructor): a deadlock whenever the two
+meet. Calling ``terminate()`` from the main thread's own callbacks has no such race.
 """
 
 from __future__ import annotations
