@@ -35,6 +35,9 @@ from .lie import body_residual, hat3, line_coordinates, se3_inverse
 from .mechanics import Rod
 from .tolerances import (
     B_GOAL_TOL,
+    B_POLISH_WITHIN,
+    B_SCREEN_RTOL,
+    B_SCREEN_TOL,
     NEWTON_COARSE_RTOL,
     NEWTON_COARSE_UNTIL,
     NEWTON_TOL,
@@ -182,9 +185,11 @@ def _stable(rod: Rod, a: np.ndarray, rtol: float | None, track_rtol: float) -> b
     return bool(rod.stability(a[None, :], rtol=rtol)[0][0])
 
 
-def _step(tipmap, rod, alpha, pred, target, xi_new, tol, sign0, valid, verdict_rtol):
+def _step(tipmap, rod, alpha, pred, target, xi_new, tol, sign0, valid, verdict_rtol,
+          verdict: bool = True):
     """One predictor-corrector step of b_connect: (a, tip, J, slope) if accepted, else why
-    not (a string)."""
+    not (a string). verdict False (the screen): the fold tests alone, no stability verdict
+    and no ``valid``."""
     out = _correct(tipmap, pred, target, tol)
     if out is None:
         return "fold (the corrector fails)"
@@ -198,10 +203,14 @@ def _step(tipmap, rod, alpha, pred, target, xi_new, tol, sign0, valid, verdict_r
         d_new = np.linalg.solve(J_new, xi_new)
     except np.linalg.LinAlgError:
         return "fold (J(1) singular)"
-    if not _stable(rod, a_new, verdict_rtol, tipmap.rtol):
-        return "unstable"
+    if not verdict:
+        return a_new, T_new, J_new, d_new
+    # FREECONF first: it costs a tenth of the verdict at the continuation's tolerance, and a
+    # point either rejects is rejected (the order changes no step taken)
     if valid is not None and not valid(a_new):
         return "invalid"
+    if not _stable(rod, a_new, verdict_rtol, tipmap.rtol):
+        return "unstable"
     return a_new, T_new, J_new, d_new
 
 
@@ -233,20 +242,22 @@ def _dense_check(tipmap, beta, s, alpha, slopes, check_batch, resolution, tol) -
 
 
 def _correct_batch(rod: Rod, rtol: float, P: np.ndarray, targets, tol: float,
-                   max_iter: int = 8):
+                   max_iter: int = 8, coarse_first: bool = True):
     """:func:`_correct` for k points at once (one kernel call per iteration for the points not
     yet done): Newton's corrector on tip(a_i) = targets[i] from P[i], without the verdict,
     the body residual halving at every iteration; while a point's residual is above
     ``NEWTON_COARSE_UNTIL`` its tip and J(1) are integrated at ``NEWTON_COARSE_RTOL`` (if
-    looser than ``rtol``). Returns (A (k, 6), converged (k,), J (k, 6, 6) at A at ``rtol``, NaN
-    where not converged)."""
+    looser than ``rtol``; ``coarse_first`` False: at ``rtol`` from the start, for points known
+    to be close). Returns (A (k, 6), converged (k,), J (k, 6, 6) at A at ``rtol``, NaN where
+    not converged)."""
     L = rod.length
     A = np.array(P, dtype=float)
     k = len(A)
+    Tg = np.asarray(targets, dtype=float).reshape(k, 4, 4)
     prev = np.full(k, np.inf)
     active = np.ones(k, bool)
     done = np.zeros(k, bool)
-    coarse = np.full(k, NEWTON_COARSE_RTOL > rtol)
+    coarse = np.full(k, coarse_first and NEWTON_COARSE_RTOL > rtol)
     J_out = np.full((k, 6, 6), np.nan)
     for it in range(max_iter + 1):
         idx = np.flatnonzero(active)
@@ -259,25 +270,23 @@ def _correct_batch(rod: Rod, rtol: float, P: np.ndarray, targets, tol: float,
             m = coarse[idx] == c
             if m.any():
                 ok[m], T[m], J[m] = rod.tip_and_jacobian(A[idx[m]], rt, verdict=False)
-        R = np.zeros((len(idx), 6))
-        step = np.zeros(len(idx), bool)
-        for n, i in enumerate(idx):
-            if not ok[n]:
-                active[i] = False
-                continue
-            r = body_residual(targets[i], T[n])
-            nr = float(np.sqrt(r[:3] @ r[:3] + (r[3:] @ r[3:]) / (L * L)))
-            if coarse[i] and nr < NEWTON_COARSE_UNTIL:
-                # this step, then the rest at rtol (whose residuals halve from the next one)
-                coarse[i], nr = False, np.inf
-            elif nr < tol:
-                done[i], active[i], J_out[i] = True, False, J[n]
-                continue
-            elif nr > 0.5 * prev[i] or it == max_iter:
-                active[i] = False
-                continue
-            prev[i] = nr
-            R[n], step[n] = r, True
+        active[idx[~ok]] = False
+        idx, T, J = idx[ok], T[ok], J[ok]
+        R = body_residual(Tg[idx], T)
+        nr = np.sqrt(np.einsum("ij,ij->i", R[:, :3], R[:, :3])
+                     + np.einsum("ij,ij->i", R[:, 3:], R[:, 3:]) / (L * L))
+        # a coarse point below NEWTON_COARSE_UNTIL: this step, then the rest at rtol (whose
+        # residuals halve from the next one)
+        switch = coarse[idx] & (nr < NEWTON_COARSE_UNTIL)
+        coarse[idx[switch]] = False
+        nr[switch] = np.inf
+        fine = ~switch
+        conv = fine & (nr < tol)
+        done[idx[conv]], active[idx[conv]], J_out[idx[conv]] = True, False, J[conv]
+        stop = fine & ~conv & ((nr > 0.5 * prev[idx]) | (it == max_iter))
+        active[idx[stop]] = False
+        step = ~conv & ~stop
+        prev[idx[step]] = nr[step]
         if step.any():
             Js, Rs = J[step], R[step]
             good = np.abs(np.linalg.det(Js)) > 0
@@ -381,7 +390,7 @@ def fill_alpha(rod: Rod, beta, xi, s, alpha, resolution: float, *,
 def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
               ds_min: float = 1e-4, *, tol: float = NEWTON_TOL, rtol: float = TIP_JACOBIAN_RTOL,
               verdict_rtol: float | None = None, check_batch=None,
-              resolution: float | None = None) -> BConnection:
+              resolution: float | None = None, screen: bool = False) -> BConnection:
     """Try to B-connect two stable chart points (paper section 5.5); see the module docstring.
 
     Continuation: an Euler predictor with J(1) for the first step, then the cubic through the
@@ -394,8 +403,8 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
     reaches is unstable (Theorem 7 at ``verdict_rtol``, default ``rtol``) or fails ``valid``;
     the continuation fails when the step falls below ``ds_min``. Between accepted points
     stability needs no test: the continuation cannot leave the stable set except through a
-    fold, where it stops. At s = 1 a point within 1e-3 (relative) of a_goal is polished by
-    :func:`newton_tip` before the comparison with ``B_GOAL_TOL``.
+    fold, where it stops. At s = 1 a point within ``B_POLISH_WITHIN`` (1e-3, relative) of
+    a_goal is polished by :func:`newton_tip` before the comparison with ``B_GOAL_TOL``.
 
     valid: optional callable (6,) -> bool, e.g. ``FreeConf.is_valid``, tested at every
         accepted point as the continuation goes.
@@ -410,6 +419,9 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
     verdict_rtol: integration tolerance of the stability verdict at accepted points (default:
         ``Rod.tip_and_jacobian``'s verdict at ``rtol``, so J(1) is finite at every point
         returned; ``VERDICT_RTOL`` is FREECONF's, and uses ``Rod.is_stable``'s fast path).
+    screen: the cheap screen of :func:`b_screen` (no verdict, no ``valid``, no polish):
+        connected then means only that the continuation arrived within ``B_POLISH_WITHIN``
+        of a_goal.
     """
     a_start = np.asarray(a_start, dtype=float)
     a_goal = np.asarray(a_goal, dtype=float)
@@ -417,7 +429,9 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
         raise InvalidInputError("`a_start` and `a_goal` must be 6 numbers each")
     if check_batch is not None and (resolution is None or not resolution > 0):
         raise InvalidInputError("`resolution` must be a number > 0 with `check_batch`")
-    st, T, _ = rod.tip_and_jacobian(np.stack([a_start, a_goal]))
+    if screen and (valid is not None or check_batch is not None):
+        raise InvalidInputError("the screen takes neither `valid` nor `check_batch`")
+    st, T, _ = rod.tip_and_jacobian(np.stack([a_start, a_goal]), rtol, verdict=not screen)
     if not st[0] or not st[1]:
         which = "a_start" if not st[0] else "a_goal"
         raise InvalidInputError(f"`{which}` must be a stable chart point")
@@ -454,7 +468,7 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
             h = s - s_p
             pred = _hermite(a_p, d_p, alpha, d_cur, h, np.array([1.0 + ds / h]))[0]
         out = _step(tipmap, rod, alpha, pred, beta(s_new), xi(s_new), tol, sign0, valid,
-                    verdict_rtol)
+                    verdict_rtol, verdict=not screen)
         if isinstance(out, str):
             if ds <= ds_min:
                 return result(False, f"{out} at s = {s_new:.4g}")
@@ -470,7 +484,10 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
         ds *= 1.5
     scale = max(1.0, np.linalg.norm(a_goal))
     miss = np.linalg.norm(alpha - a_goal) / scale
-    if B_GOAL_TOL < miss <= 1e-3:  # polish at the accurate tolerance before comparing
+    if screen:
+        return result(bool(miss <= B_POLISH_WITHIN), "arrived (screen)" if miss <= (
+            B_POLISH_WITHIN) else f"the screen arrived elsewhere ({miss:.3g} relative)")
+    if B_GOAL_TOL < miss <= B_POLISH_WITHIN:  # polish at the accurate tolerance before comparing
         a_pol, conv, stable, _, _ = newton_tip(rod, alpha, T[1])
         if conv and stable:
             miss = np.linalg.norm(a_pol - a_goal) / scale
@@ -485,6 +502,67 @@ def b_connect(rod: Rod, a_start, a_goal, valid=None, ds0: float = 0.05,
             return result(False, f"invalid between s = {ss[bad - 1]:.4g} and {ss[bad]:.4g}",
                           bad)
     return result(True, "connected")
+
+
+def b_screen(rod: Rod, a_start, a_goal, tol: float = B_SCREEN_TOL,
+             rtol: float = B_SCREEN_RTOL) -> BConnection:
+    """The cheap screen of a B-connection: :func:`b_connect`'s continuation at loose
+    tolerances (corrector ``tol``, integrations at ``rtol``) with its fold tests (corrector
+    failing or jumping, det J(1) changing sign) but no stability verdict and no validity
+    test at the accepted points. connected: alpha arrived within ``B_POLISH_WITHIN`` of a_goal.
+    A pair the screen does not connect is taken to be not B-connected; one it connects must
+    still be tried by b_connect at the accurate tolerances (the screen accepts points the
+    accurate run rejects). scripts/bench_b_edges.py --screen measures how often the screen
+    refuses a pair the accurate run connects."""
+    return b_connect(rod, a_start, a_goal, tol=tol, rtol=rtol, screen=True)
+
+
+def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None):
+    """The accurate B-connection along the screen's points (:func:`b_screen` arrived): every
+    point of the screen but the first corrected together onto tip(a) = beta(s) at
+    b_connect's tolerances (:func:`_correct_batch`, tips and J(1) at TIP_JACOBIAN_RTOL, body
+    residual below NEWTON_TOL), each accepted as b_connect accepts a step with the screen's
+    point as its predictor (converged, moved at most half the way from the point before,
+    det J(1) of the start's sign), stable (Theorem 7 at TIP_JACOBIAN_RTOL, as b_connect's
+    default) and valid (``check_batch``: (k, 6) -> ok (k,), e.g. ``Checker.check``), the last
+    one equal to a_goal within B_GOAL_TOL. This is b_connect's continuation with the
+    screen's steps, each converging in one or two Newton steps instead of b_connect's three
+    to four from its extrapolated predictor.
+
+    Returns the BConnection (connected) or None if any point is not accepted (the caller
+    then runs :func:`b_connect`, whose verdict and reason stand).
+    """
+    a_start = np.asarray(a_start, dtype=float)
+    a_goal = np.asarray(a_goal, dtype=float)
+    st, T, J = rod.tip_and_jacobian(np.stack([a_start, a_goal]))
+    if not st[0] or not st[1] or len(screen.s) < 2:
+        return None
+    _, _, _, beta, xi = b_line(T[0], T[1])
+    S = np.asarray(screen.s, dtype=float)
+    P = np.asarray(screen.alpha, dtype=float)[1:]
+    targets = [beta(x) for x in S[1:]]
+    C, conv, Jc = _correct_batch(rod, TIP_JACOBIAN_RTOL, P, targets, NEWTON_TOL,
+                                 coarse_first=False)
+    if not conv.all():
+        return None
+    prev = np.vstack([a_start[None, :], C[:-1]])
+    step = np.linalg.norm(P - prev, axis=1)
+    moved = np.linalg.norm(C - P, axis=1)
+    if np.any(moved > 0.5 * step + 1e-9 * (1 + np.linalg.norm(prev, axis=1))):
+        return None
+    sign0 = np.sign(np.linalg.det(J[0]))
+    if np.any(np.sign(np.linalg.det(Jc)) != sign0):
+        return None
+    scale = max(1.0, np.linalg.norm(a_goal))
+    if np.linalg.norm(C[-1] - a_goal) / scale > B_GOAL_TOL:
+        return None
+    C[-1] = a_goal
+    if check_batch is not None and len(C) > 1 and not np.all(check_batch(C[:-1])):
+        return None
+    if len(C) > 1 and not rod.tip_and_jacobian(C[:-1])[0].all():
+        return None
+    A = np.vstack([a_start[None, :], C])
+    return BConnection(True, S.copy(), A, np.stack([T[0], *targets[:-1], T[1]]), "connected")
 
 
 def a_line(a_start, a_goal, n: int) -> np.ndarray:

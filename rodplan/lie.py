@@ -7,6 +7,8 @@ Jacobian J(1) are. Functions accept leading batch axes where noted.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -62,18 +64,31 @@ def so3_log(R: np.ndarray) -> np.ndarray:
 def so3_log_one(R: np.ndarray) -> np.ndarray:
     """Rotation vector of one (3, 3) rotation (Newton's inner loops): :func:`so3_log`'s closed
     form, w theta = theta / (2 sin theta) vee(R - R^T), with its series near theta = 0 and
-    scipy near theta = pi (where the closed form loses accuracy)."""
-    return so3_log(R)
+    scipy near theta = pi (where the closed form loses accuracy), in scalar arithmetic (a
+    tenth of the cost of so3_log's masks on one row)."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    if c < -0.99:
+        return so3_log(R)
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if c > 1.0 - 1e-8:
+        return v * (1.0 + (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 6.0)
+    theta = math.acos(c)
+    return v * (theta / math.sin(theta))
 
 
 def body_residual(target: np.ndarray, T: np.ndarray) -> np.ndarray:
     """r = (rotation vector of R_E, p_E) with E = target^-1 T: (6,) for one pose T (4, 4),
-    (k, 6) for poses (k, 4, 4).
+    (k, 6) for poses (k, 4, 4) (and one target (4, 4) or one per pose, (k, 4, 4)).
 
     Zero iff T = target; for T = tip(a) its derivative is dr = diag(Jr^-1, R_E) J(1) da, J(1)
     the body Jacobian (column j = vee(tip^-1 d tip / d a_j)), so exactly J(1) da at the
     solution: Newton's step is da = -J(1)^-1 r. One pose uses :func:`so3_log_one`.
     """
+    if target.ndim == 3:  # one target per pose
+        Rt = np.swapaxes(target[:, :3, :3], 1, 2)
+        RE = Rt @ T[:, :3, :3]
+        pE = np.einsum("kij,kj->ki", Rt, T[:, :3, 3] - target[:, :3, 3])
+        return np.concatenate([so3_log(RE), pE], axis=1)
     Rt = target[:3, :3].T
     if T.ndim == 2:
         return np.concatenate([so3_log_one(Rt @ T[:3, :3]), Rt @ (T[:3, 3] - target[:3, 3])])

@@ -56,11 +56,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import checks
-from .connect import A_RESOLUTION, b_connect, b_line, fill_alpha, line_points, newton_tip
+from .connect import (
+    A_RESOLUTION,
+    b_connect,
+    b_line,
+    b_polish,
+    b_screen,
+    fill_alpha,
+    line_points,
+    newton_tip,
+)
 from .connect import default_resolution as default_resolution
 from .errors import InvalidInputError
 from .freeconf import FreeConf
 from .mechanics import Rod
+from .tolerances import B_SCREEN_RTOL, B_SCREEN_TOL, NEWTON_TOL, TIP_JACOBIAN_RTOL
 
 #: the motion-check resolution of the paper's rod (module docstring)
 DEFAULT_RESOLUTION = A_RESOLUTION
@@ -124,7 +134,7 @@ class Checker:
             self.on_batch()
         return ok
 
-    def _check_motion_points(self, P: np.ndarray) -> np.ndarray:
+    def check_motion_points(self, P: np.ndarray) -> np.ndarray:
         """FREECONF of points of a motion, screening or not by the recent valid share."""
         ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW, extra=False)
         if len(ok):
@@ -150,18 +160,18 @@ class Checker:
         """
         n = len(P)
         if self.stride == 1 or n <= self.stride:
-            ok = self._check_motion_points(P)
+            ok = self.check_motion_points(P)
             bad = np.flatnonzero(~ok)
             return int(bad[0]) if len(bad) else -1
         coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
-        ok = self._check_motion_points(P[coarse])
+        ok = self.check_motion_points(P[coarse])
         bad = np.flatnonzero(~ok)
         if len(bad) and not need_first:
             return int(coarse[bad[0]])
         end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
         rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
         if len(rest):
-            ok_rest = self._check_motion_points(P[rest])
+            ok_rest = self.check_motion_points(P[rest])
             bad_rest = np.flatnonzero(~ok_rest)
             if len(bad_rest):
                 return int(rest[bad_rest[0]])
@@ -218,7 +228,8 @@ class BEdge:
     reason: str
 
 
-def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: float):
+def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: float, *,
+           rtol: float = TIP_JACOBIAN_RTOL, tol: float = NEWTON_TOL):
     """Insert points of alpha until consecutive points are at most ``resolution`` apart.
 
     beta, xi: the straight line in B and its body velocity (``connect.b_line``); s, alpha: the
@@ -231,10 +242,13 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
     interval left, n = ceil(gap / resolution), shortened while the point reached is farther
     than ``resolution`` from the last.
 
+    rtol, tol: the batches' integration and corrector tolerances (``fill_alpha``; the default
+    puts every point on alpha to Newton's tolerance, 1e-10); the stepping is at the default.
+
     Returns (s (n,), alpha (n, 6), inserted (n,) bool, error): error is "" or why the
     refinement stopped; the points then end at the last one reached.
     """
-    s, alpha, fresh, J = fill_alpha(rod, beta, xi, s, alpha, resolution)
+    s, alpha, fresh, J = fill_alpha(rod, beta, xi, s, alpha, resolution, rtol=rtol, tol=tol)
     if J is None:
         _, _, J = rod.tip_and_jacobian(alpha)
     out_s, out_a, inserted = [float(s[0])], [alpha[0].copy()], [False]
@@ -280,11 +294,21 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
     return done()
 
 
-def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge:
+def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
+           verdict_only: bool = False) -> BEdge:
     """Try to B-connect a0 (valid) to a1 with every point tested (module docstring).
 
     need_last: the last valid point is wanted even when a1 is invalid (OMPL's lastValid), so
     a1 is tested at the end instead of first (an invalid a1 then costs a continuation).
+    verdict_only (without need_last; a planner's motion check): only ``connected`` is wanted.
+    The pair is screened first (``connect.b_screen``: the continuation at loose tolerances
+    without verdicts; a pair it does not bring to a1 is not connected); the screen's points
+    are then corrected together to b_connect's tolerances and tested (``connect.b_polish``),
+    and where one of them is not accepted ``b_connect`` decides as always; the points
+    inserted between the continuation's are corrected only to ``B_SCREEN_TOL`` (integrations
+    at ``B_SCREEN_RTOL``) before FREECONF tests them, and the points returned are the
+    continuation's alone (each on alpha to 1e-10). A path's edges are densified again in
+    full (:func:`densify_b`).
     """
     a0 = np.asarray(a0, dtype=float)
     a1 = np.asarray(a1, dtype=float)
@@ -295,19 +319,30 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge
 
     if not need_last and not valid(a1):
         return BEdge(False, s0, A0, "the end point is not valid")
+    quick = verdict_only and not need_last
+    if quick:
+        try:
+            scr = b_screen(rod, a0, a1)
+        except InvalidInputError as e:
+            return BEdge(False, s0, A0, str(e))
+        if not scr.connected:
+            return BEdge(False, s0, A0, f"screen: {scr.reason}")
 
     try:
-        r = b_connect(rod, a0, a1, valid=valid)
+        r = b_polish(rod, scr, a0, a1, checker.check) if quick else None
+        if r is None:
+            r = b_connect(rod, a0, a1, valid=valid)
     except InvalidInputError as e:  # an end point FREECONF accepts is unstable at rtol 1e-9
         return BEdge(False, s0, A0, str(e))
     if not r.connected and not need_last:  # nobody asks for its points
         return BEdge(False, r.s, r.alpha, r.reason)
     _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
-    s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution)
+    tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if quick else {}
+    s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution, **tols)
     idx = np.flatnonzero(fresh)
     if len(idx):
-        ok = checker.check(A[idx])
+        ok = checker.check_motion_points(A[idx])
         if not ok.all():
             j = int(idx[np.argmax(~ok)])
             return BEdge(False, s[:j], A[:j], f"invalid at s = {s[j]:.4g} (between the "
@@ -316,6 +351,8 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge
         return BEdge(False, s, A, error)
     if r.connected and need_last and not valid(a1):  # alpha(1) was valid, a1 itself is not
         return BEdge(False, s[:-1], A[:-1], "the end point is not valid")
+    if quick:  # the inserted points are on alpha only to B_SCREEN_TOL: not returned
+        return BEdge(r.connected, r.s, r.alpha, r.reason)
     return BEdge(r.connected, s, A, r.reason)
 
 
@@ -375,7 +412,7 @@ class StraightLineInB:
         checker.motions += 1
         if B_MAX_EDGE is not None and np.linalg.norm(a1 - a0) > B_MAX_EDGE * checker.resolution:
             return False, a0, 0.0  # not tried (B_MAX_EDGE)
-        e = b_edge(checker, rod, a0, a1, need_last=need_last)
+        e = b_edge(checker, rod, a0, a1, need_last=need_last, verdict_only=True)
         checker.valid_motions += e.connected
         return e.connected, (None if e.connected else e.alpha[-1]), float(e.s[-1])
 

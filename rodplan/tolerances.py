@@ -78,6 +78,18 @@ NEWTON_COARSE_UNTIL = 1e-5
 #: alpha(1) must equal a_goal to this (relative to max(1, |a_goal|)) for a B-connection; other
 #: equilibria with the goal's tip are isolated (Theorem 8) and miss by far more
 B_GOAL_TOL = 1e-6
+#: an alpha(1) this close to a_goal (relative, as B_GOAL_TOL) is polished by Newton's method
+#: at the accurate tolerance before the comparison with B_GOAL_TOL; the screen's arrival test
+B_POLISH_WITHIN = 1e-3
+#: the loose corrector and integration tolerances of a planner's B motion check
+#: (``motion.b_edge`` verdict_only): the screen (``connect.b_screen``: the continuation
+#: without verdicts, to refuse cheaply most pairs that do not connect), and the points
+#: inserted between the continuation's before FREECONF tests them (body residual below
+#: B_SCREEN_TOL; a path's points are computed again at NEWTON_TOL). Tips and J(1) at 1e-6
+#: cost a quarter of those at TIP_JACOBIAN_RTOL (scripts/bench_b_edges.py --screen measures
+#: the screen against the accurate continuation)
+B_SCREEN_TOL = 1e-6
+B_SCREEN_RTOL = 1e-6
 
 # ---- equilibria with a given tip ----
 #: tip error |r(a)| of every equilibrium returned by ``Rod.equilibria_at`` (measured with
