@@ -517,7 +517,7 @@ def b_screen(rod: Rod, a_start, a_goal, tol: float = B_SCREEN_TOL,
     return b_connect(rod, a_start, a_goal, tol=tol, rtol=rtol, screen=True)
 
 
-def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None):
+def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, tips=None):
     """The accurate B-connection along the screen's points (:func:`b_screen` arrived): every
     point of the screen but the first corrected together onto tip(a) = beta(s) at
     b_connect's tolerances (:func:`_correct_batch`, tips and J(1) at TIP_JACOBIAN_RTOL, body
@@ -529,13 +529,24 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None):
     screen's steps, each converging in one or two Newton steps instead of b_connect's three
     to four from its extrapolated predictor.
 
+    tips: optional (2, 4, 4), the tips of a_start and a_goal by ``Rod.tip_and_jacobian`` with
+    its verdict at TIP_JACOBIAN_RTOL, both stable (the caller's, computed once).
+
     Returns the BConnection (connected) or None if any point is not accepted (the caller
     then runs :func:`b_connect`, whose verdict and reason stand).
     """
     a_start = np.asarray(a_start, dtype=float)
     a_goal = np.asarray(a_goal, dtype=float)
-    st, T, J = rod.tip_and_jacobian(np.stack([a_start, a_goal]))
-    if not st[0] or not st[1] or len(screen.s) < 2:
+    if tips is None:
+        st, T, _ = rod.tip_and_jacobian(np.stack([a_start, a_goal]))
+        if not st[0] or not st[1]:
+            return None
+    else:
+        T = np.asarray(tips, dtype=float)
+    if len(screen.s) < 2:
+        return None
+    ev = TipMap(rod, TIP_JACOBIAN_RTOL)(a_start)
+    if ev is None:
         return None
     _, _, _, beta, xi = b_line(T[0], T[1])
     S = np.asarray(screen.s, dtype=float)
@@ -550,7 +561,7 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None):
     moved = np.linalg.norm(C - P, axis=1)
     if np.any(moved > 0.5 * step + 1e-9 * (1 + np.linalg.norm(prev, axis=1))):
         return None
-    sign0 = np.sign(np.linalg.det(J[0]))
+    sign0 = np.sign(np.linalg.det(ev[1]))  # as b_connect's, from TipMap at a_start
     if np.any(np.sign(np.linalg.det(Jc)) != sign0):
         return None
     scale = max(1.0, np.linalg.norm(a_goal))

@@ -328,15 +328,20 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
         if not scr.connected:
             return BEdge(False, s0, A0, f"screen: {scr.reason}")
 
+    r = None
+    if quick:
+        st, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
+        if st.all():  # else b_connect refuses them
+            r = b_polish(rod, scr, a0, a1, checker.check, tips=T)
     try:
-        r = b_polish(rod, scr, a0, a1, checker.check) if quick else None
         if r is None:
             r = b_connect(rod, a0, a1, valid=valid)
     except InvalidInputError as e:  # an end point FREECONF accepts is unstable at rtol 1e-9
         return BEdge(False, s0, A0, str(e))
     if not r.connected and not need_last:  # nobody asks for its points
         return BEdge(False, r.s, r.alpha, r.reason)
-    _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
+    if not quick:
+        _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
     tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if quick else {}
     s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution, **tols)
