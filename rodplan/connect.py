@@ -523,16 +523,18 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
     b_connect's tolerances (:func:`_correct_batch`, tips and J(1) at TIP_JACOBIAN_RTOL, body
     residual below NEWTON_TOL), each accepted as b_connect accepts a step with the screen's
     point as its predictor (converged, moved at most half the way from the point before,
-    det J(1) of the start's sign), stable (Theorem 7 at TIP_JACOBIAN_RTOL, as b_connect's
-    default) and valid (``check_batch``: (k, 6) -> ok (k,), e.g. ``Checker.check``), the last
-    one equal to a_goal within B_GOAL_TOL. This is b_connect's continuation with the
-    screen's steps, each converging in one or two Newton steps instead of b_connect's three
-    to four from its extrapolated predictor.
+    det J(1) of the start's sign), the last one equal to a_goal within B_GOAL_TOL, and then
+    tested: valid (``check_batch``: (k, 6) -> ok (k,), e.g. ``Checker.check``) and stable
+    (Theorem 7 at TIP_JACOBIAN_RTOL, as b_connect's default). This is b_connect's
+    continuation with the screen's steps, each converging in one or two Newton steps instead
+    of b_connect's three to four from its extrapolated predictor.
 
     tips: optional (2, 4, 4), the tips of a_start and a_goal by ``Rod.tip_and_jacobian`` with
     its verdict at TIP_JACOBIAN_RTOL, both stable (the caller's, computed once).
 
-    Returns the BConnection (connected) or None if any point is not accepted (the caller
+    Returns the BConnection; not connected when one of the points, a point of alpha itself,
+    is unstable or invalid (the pair is then not B-connected, whichever steps b_connect would
+    take; the points end before it); None if a point is not accepted as a step (the caller
     then runs :func:`b_connect`, whose verdict and reason stand).
     """
     a_start = np.asarray(a_start, dtype=float)
@@ -568,12 +570,22 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
     if np.linalg.norm(C[-1] - a_goal) / scale > B_GOAL_TOL:
         return None
     C[-1] = a_goal
-    if check_batch is not None and len(C) > 1 and not np.all(check_batch(C[:-1])):
-        return None
-    if len(C) > 1 and not rod.tip_and_jacobian(C[:-1])[0].all():
-        return None
     A = np.vstack([a_start[None, :], C])
-    return BConnection(True, S.copy(), A, np.stack([T[0], *targets[:-1], T[1]]), "connected")
+    B = np.stack([T[0], *targets[:-1], T[1]])
+    inner = C[:-1]  # inner[i] is alpha(S[i + 1]); a_goal was tested by the caller
+    bad, why = len(inner), ""
+    if check_batch is not None and len(inner):
+        ok = np.asarray(check_batch(inner), dtype=bool)
+        if not ok.all():
+            bad, why = int(np.argmax(~ok)), "invalid"
+    if bad:
+        stable = rod.tip_and_jacobian(inner[:bad])[0]
+        if not stable.all():
+            bad, why = int(np.argmax(~stable)), "unstable"
+    if bad < len(inner):
+        return BConnection(False, S[:bad + 1], A[:bad + 1], B[:bad + 1],
+                           f"{why} at s = {S[bad + 1]:.4g} (a point of alpha)")
+    return BConnection(True, S.copy(), A, B, "connected")
 
 
 def a_line(a_start, a_goal, n: int) -> np.ndarray:

@@ -303,8 +303,9 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
     verdict_only (without need_last; a planner's motion check): only ``connected`` is wanted.
     The pair is screened first (``connect.b_screen``: the continuation at loose tolerances
     without verdicts; a pair it does not bring to a1 is not connected); the screen's points
-    are then corrected together to b_connect's tolerances and tested (``connect.b_polish``),
-    and where one of them is not accepted ``b_connect`` decides as always; the points
+    are then corrected together to b_connect's tolerances and tested (``connect.b_polish``:
+    one that is invalid or unstable is a point of alpha, and the pair is not connected), and
+    where one of them is not accepted as a step ``b_connect`` decides as always; the points
     inserted between the continuation's are corrected only to ``B_SCREEN_TOL`` (integrations
     at ``B_SCREEN_RTOL``) before FREECONF tests them, and the points returned are the
     continuation's alone (each on alpha to 1e-10). A path's edges are densified again in

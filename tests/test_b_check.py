@@ -83,8 +83,10 @@ def test_polished_screen_points_are_an_accurate_continuation(rod):
     assert tip_error(rod, beta, r.s, r.alpha) < 1e-8
     assert np.abs(r.alpha[1:-1] - scr.alpha[1:-1]).max() > 0  # corrected, not copied
     assert rod.tip_and_jacobian(r.alpha, rtol=1e-9)[0].all()
-    # a validity test that refuses a point: no polished connection (b_connect decides)
-    assert b_polish(rod, scr, A0, a1, lambda A: np.zeros(len(A), bool)) is None
+    # a validity test that refuses the third point: not connected, the points end before it
+    r = b_polish(rod, scr, A0, a1, lambda A: np.arange(len(A)) != 2)
+    assert not r.connected and "invalid" in r.reason and len(r.s) == 3
+    assert np.array_equal(r.s, scr.s[:3])
 
 
 class _Hole:
