@@ -532,6 +532,10 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
     tips: optional (2, 4, 4), the tips of a_start and a_goal by ``Rod.tip_and_jacobian`` with
     its verdict at TIP_JACOBIAN_RTOL, both stable (the caller's, computed once).
 
+    A screen that did not arrive (a planner asking for the last valid point of a motion): its
+    points are polished and tested all the same, and the result is not connected, with the
+    points up to the last one accepted.
+
     Returns the BConnection; not connected when one of the points, a point of alpha itself,
     is unstable or invalid (the pair is then not B-connected, whichever steps b_connect would
     take; the points end before it); None if a point is not accepted as a step (the caller
@@ -545,6 +549,7 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
             return None
     else:
         T = np.asarray(tips, dtype=float)
+    arrived = bool(screen.connected)
     if len(screen.s) < 2:
         return None
     ev = TipMap(rod, TIP_JACOBIAN_RTOL)(a_start)
@@ -566,13 +571,15 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
     sign0 = np.sign(np.linalg.det(ev[1]))  # as b_connect's, from TipMap at a_start
     if np.any(np.sign(np.linalg.det(Jc)) != sign0):
         return None
-    scale = max(1.0, np.linalg.norm(a_goal))
-    if np.linalg.norm(C[-1] - a_goal) / scale > B_GOAL_TOL:
-        return None
-    C[-1] = a_goal
+    if arrived:
+        scale = max(1.0, np.linalg.norm(a_goal))
+        if np.linalg.norm(C[-1] - a_goal) / scale > B_GOAL_TOL:
+            return None
+        C[-1] = a_goal
+        targets[-1] = T[1]
     A = np.vstack([a_start[None, :], C])
-    B = np.stack([T[0], *targets[:-1], T[1]])
-    inner = C[:-1]  # inner[i] is alpha(S[i + 1]); a_goal was tested by the caller
+    B = np.stack([T[0], *targets])
+    inner = C[:-1] if arrived else C  # inner[i] is alpha(S[i + 1]); the caller tests a_goal
     bad, why = len(inner), ""
     if check_batch is not None and len(inner):
         ok = np.asarray(check_batch(inner), dtype=bool)
@@ -585,6 +592,8 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
     if bad < len(inner):
         return BConnection(False, S[:bad + 1], A[:bad + 1], B[:bad + 1],
                            f"{why} at s = {S[bad + 1]:.4g} (a point of alpha)")
+    if not arrived:
+        return BConnection(False, S.copy(), A, B, f"screen: {screen.reason}")
     return BConnection(True, S.copy(), A, B, "connected")
 
 

@@ -300,15 +300,18 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
 
     need_last: the last valid point is wanted even when a1 is invalid (OMPL's lastValid), so
     a1 is tested at the end instead of first (an invalid a1 then costs a continuation).
-    verdict_only (without need_last; a planner's motion check): only ``connected`` is wanted.
-    The pair is screened first (``connect.b_screen``: the continuation at loose tolerances
-    without verdicts; a pair it does not bring to a1 is not connected); the screen's points
+    verdict_only (a planner's motion check): only ``connected`` is wanted, and with
+    need_last the last valid point. The pair is screened first (``connect.b_screen``: the
+    continuation at loose tolerances without verdicts; a pair it does not bring to a1 is not
+    connected, and with need_last its points are polished, tested and refined as below, the
+    last valid one of them reported); the screen's points
     are then corrected together to b_connect's tolerances and tested (``connect.b_polish``:
     one that is invalid or unstable is a point of alpha, and the pair is not connected), and
     where one of them is not accepted as a step ``b_connect`` decides as always; the points
     inserted between the continuation's are corrected only to ``B_SCREEN_TOL`` (integrations
     at ``B_SCREEN_RTOL``) before FREECONF tests them, and the points returned are the
-    continuation's alone (each on alpha to 1e-10). A path's edges are densified again in
+    continuation's alone (each on alpha to 1e-10; with need_last they end at the last one
+    before the first failure, the last valid point). A path's edges are densified again in
     full (:func:`densify_b`).
     """
     a0 = np.asarray(a0, dtype=float)
@@ -320,17 +323,14 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
 
     if not need_last and not valid(a1):
         return BEdge(False, s0, A0, "the end point is not valid")
-    quick = verdict_only and not need_last
-    if quick:
+    r = T = None
+    if verdict_only:
         try:
             scr = b_screen(rod, a0, a1)
         except InvalidInputError as e:
             return BEdge(False, s0, A0, str(e))
-        if not scr.connected:
+        if not scr.connected and not need_last:
             return BEdge(False, s0, A0, f"screen: {scr.reason}")
-
-    r = None
-    if quick:
         st, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
         if st.all():  # else b_connect refuses them
             r = b_polish(rod, scr, a0, a1, checker.check, tips=T)
@@ -341,25 +341,33 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
         return BEdge(False, s0, A0, str(e))
     if not r.connected and not need_last:  # nobody asks for its points
         return BEdge(False, r.s, r.alpha, r.reason)
-    if not quick:
+    if T is None:
         _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
-    tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if quick else {}
+    tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if verdict_only else {}
     s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution, **tols)
+
+    def edge(ok: bool, m: int, why: str) -> BEdge:
+        """The edge with the dense points s[:m], A[:m]; with verdict_only the inserted points
+        are on alpha only to B_SCREEN_TOL, and the continuation's points up to s[m - 1]
+        stand for them (each on alpha to 1e-10; the last is the last valid point)."""
+        if not verdict_only:
+            return BEdge(ok, s[:m], A[:m], why)
+        keep = r.s <= s[m - 1]
+        return BEdge(ok, r.s[keep], r.alpha[keep], why)
+
     idx = np.flatnonzero(fresh)
     if len(idx):
         ok = checker.check_motion_points(A[idx])
         if not ok.all():
             j = int(idx[np.argmax(~ok)])
-            return BEdge(False, s[:j], A[:j], f"invalid at s = {s[j]:.4g} (between the "
-                                               "continuation's points)")
+            return edge(False, j, f"invalid at s = {s[j]:.4g} (between the continuation's "
+                                  "points)")
     if error:
-        return BEdge(False, s, A, error)
+        return edge(False, len(s), error)
     if r.connected and need_last and not valid(a1):  # alpha(1) was valid, a1 itself is not
-        return BEdge(False, s[:-1], A[:-1], "the end point is not valid")
-    if quick:  # the inserted points are on alpha only to B_SCREEN_TOL: not returned
-        return BEdge(r.connected, r.s, r.alpha, r.reason)
-    return BEdge(r.connected, s, A, r.reason)
+        return edge(False, len(s) - 1, "the end point is not valid")
+    return edge(r.connected, len(s), r.reason)
 
 
 def densify_b(checker: Checker, rod: Rod, W: np.ndarray):

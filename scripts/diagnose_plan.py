@@ -41,9 +41,9 @@ def planner_data(run, planner):
 B_EDGES: list = []
 
 
-def _timed_b_edge(checker, rod, a0, a1, need_last=False):
+def _timed_b_edge(checker, rod, a0, a1, need_last=False, **kw):
     t0 = time.perf_counter()
-    e = _b_edge(checker, rod, a0, a1, need_last)
+    e = _b_edge(checker, rod, a0, a1, need_last, **kw)
     B_EDGES.append((time.perf_counter() - t0, float(np.linalg.norm(a1 - a0)), e.connected,
                     e.reason, len(e.alpha), np.array(a0), np.array(a1)))
     return e

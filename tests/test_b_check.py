@@ -121,6 +121,15 @@ def test_a_hole_between_the_continuation_points_is_found_by_the_check(rod):
     quick = b_edge(hole, rod, A0, a1, verdict_only=True)
     assert not full.connected and not quick.connected
     assert "between the continuation's points" in quick.reason
+    # the last valid point (OMPL's lastValid): a continuation point before the ball, on alpha
+    # and valid, as far as the accurate edge's last valid point within the gap's continuation
+    # points
+    last = b_edge(hole, rod, A0, a1, need_last=True, verdict_only=True)
+    ref = b_edge(hole, rod, A0, a1, need_last=True)
+    assert not last.connected and not ref.connected
+    assert r.s[k] <= last.s[-1] < s_mid and ref.s[-1] < s_mid
+    assert tip_error(rod, beta, last.s, last.alpha) < 1e-8
+    assert hole.freeconf.check_batch(last.alpha)[0].all()
     free = Checker(fc, 0.25)
     assert b_edge(free, rod, A0, a1).connected
     assert b_edge(free, rod, A0, a1, verdict_only=True).connected
