@@ -134,7 +134,7 @@ class Checker:
             self.on_batch()
         return ok
 
-    def check_motion_points(self, P: np.ndarray) -> np.ndarray:
+    def _check_motion_points(self, P: np.ndarray) -> np.ndarray:
         """FREECONF of points of a motion, screening or not by the recent valid share."""
         ok = self.check(P, screen=self.motion_valid_share < MOTION_SCREEN_BELOW, extra=False)
         if len(ok):
@@ -160,18 +160,18 @@ class Checker:
         """
         n = len(P)
         if self.stride == 1 or n <= self.stride:
-            ok = self.check_motion_points(P)
+            ok = self._check_motion_points(P)
             bad = np.flatnonzero(~ok)
             return int(bad[0]) if len(bad) else -1
         coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
-        ok = self.check_motion_points(P[coarse])
+        ok = self._check_motion_points(P[coarse])
         bad = np.flatnonzero(~ok)
         if len(bad) and not need_first:
             return int(coarse[bad[0]])
         end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
         rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
         if len(rest):
-            ok_rest = self.check_motion_points(P[rest])
+            ok_rest = self._check_motion_points(P[rest])
             bad_rest = np.flatnonzero(~ok_rest)
             if len(bad_rest):
                 return int(rest[bad_rest[0]])
@@ -358,7 +358,7 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
 
     idx = np.flatnonzero(fresh)
     if len(idx):
-        ok = checker.check_motion_points(A[idx])
+        ok = checker._check_motion_points(A[idx])
         if not ok.all():
             j = int(idx[np.argmax(~ok)])
             return edge(False, j, f"invalid at s = {s[j]:.4g} (between the continuation's "

@@ -1,7 +1,7 @@
 """B-edges (paper section 5.5) by length: how often they connect and what one costs.
 
     python scripts/bench_b_edges.py [--stiffness 1,1,1] [--pairs 8] [--seed 1]
-        [--problem FILE] [--baseline DIR] [--screen]
+        [--problem FILE] [--baseline DIR] [--screen] [--last]
 
 Pairs of valid samples of the paper's box (radius 0, no obstacles; or the rod, box and
 obstacles of ``--problem``), binned by their distance in the planner's metric y = w a
@@ -18,6 +18,9 @@ connected and not, for
 * ``baseline`` (``--baseline DIR``): ``b_edge`` of the rodplan checkout DIR (run with
   DIR/.venv/bin/python in a subprocess on the same pairs, right after; e.g. /work/main), its
   verdicts compared too.
+
+``--last``: every edge with the last valid point asked for (``need_last``, OMPL's lastValid, as
+PRM's expansion phase asks), in all three.
 
 ``--screen``: also the screen alone (``connect.b_screen``) against ``full``: its CPU time and its
 false refusals (pairs ``full`` connects that the screen does not bring to a1).
@@ -61,11 +64,12 @@ else:
     rod = Rod([float(x) for x in z["stiffness"]], 0.0, 1.0)
     fc = FreeConf(rod)
 checker = Checker(fc, float(z["resolution"]))
-b_edge(checker, rod, z["a0"][0], z["a1"][0])  # compile and warm up
+last = bool(z["last"])
+b_edge(checker, rod, z["a0"][0], z["a1"][0], last)  # compile and warm up
 out = []
 for a0, a1 in zip(z["a0"], z["a1"]):
     t0 = time.process_time()
-    ok = bool(b_edge(checker, rod, a0, a1).connected)
+    ok = bool(b_edge(checker, rod, a0, a1, last).connected)
     out.append((ok, time.process_time() - t0))
 print(json.dumps(out))
 """
@@ -109,7 +113,8 @@ def run_baseline(directory, pairs, args, rod, resolution):
         path = os.path.join(tmp, "pairs.npz")
         np.savez(path, a0=np.array([p[1] for p in pairs]), a1=np.array([p[2] for p in pairs]),
                  problem=np.array(os.path.abspath(args.problem) if args.problem else ""),
-                 stiffness=np.asarray(rod.stiffness, float), resolution=np.array(resolution))
+                 stiffness=np.asarray(rod.stiffness, float), resolution=np.array(resolution),
+                 last=np.array(args.last))
         r = subprocess.run([python, "-c", BASELINE, path], cwd=directory, capture_output=True,
                            text=True, check=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -127,6 +132,7 @@ def main(argv=None) -> None:
     ap.add_argument("--problem", default=None, help="rod, box and obstacles of this file")
     ap.add_argument("--baseline", default=None, help="a rodplan checkout with .venv")
     ap.add_argument("--screen", action="store_true", help="the screen alone too")
+    ap.add_argument("--last", action="store_true", help="ask for the last valid point")
     args = ap.parse_args(argv)
     rod, fc, h = setup(args)
     checker = Checker(fc, default_resolution(rod))
@@ -140,8 +146,9 @@ def main(argv=None) -> None:
     b_edge(checker, rod, pairs[0][1], pairs[0][2])  # compile and warm up
     rows = []
     for b, a0, a1 in pairs:
-        row = {"bin": b, "full": timed(lambda a0=a0, a1=a1: b_edge(checker, rod, a0, a1)),
-               "check": timed(lambda a0=a0, a1=a1: b_edge(checker, rod, a0, a1,
+        row = {"bin": b,
+               "full": timed(lambda a0=a0, a1=a1: b_edge(checker, rod, a0, a1, args.last)),
+               "check": timed(lambda a0=a0, a1=a1: b_edge(checker, rod, a0, a1, args.last,
                                                           verdict_only=True))}
         if args.screen:
             row["screen"] = timed(lambda a0=a0, a1=a1: b_screen(rod, a0, a1))
