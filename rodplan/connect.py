@@ -64,6 +64,8 @@ class BConnection:
     connected: alpha stayed valid and alpha(1) = a_goal (within B_GOAL_TOL).
     s: (m,) the continuation's parameters reached, from 0; alpha: (m, 6); beta: (m, 4, 4)
     gripper poses in the base frame; reason: why not connected ("connected" otherwise).
+    failed: None, or (s, a) of the point of alpha found invalid or unstable just after the
+    points (:func:`b_polish`).
     """
 
     connected: bool
@@ -71,6 +73,7 @@ class BConnection:
     alpha: np.ndarray
     beta: np.ndarray
     reason: str
+    failed: tuple | None = None
 
 
 def b_line(b_start: np.ndarray, b_goal: np.ndarray):
@@ -538,8 +541,9 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
 
     Returns the BConnection; not connected when one of the points, a point of alpha itself,
     is unstable or invalid (the pair is then not B-connected, whichever steps b_connect would
-    take; the points end before it); None if a point is not accepted as a step (the caller
-    then runs :func:`b_connect`, whose verdict and reason stand).
+    take; the points end before it, and ``failed`` holds it); None if a point is not
+    accepted as a step (the caller then runs :func:`b_connect`, whose verdict and reason
+    stand).
     """
     a_start = np.asarray(a_start, dtype=float)
     a_goal = np.asarray(a_goal, dtype=float)
@@ -591,7 +595,8 @@ def b_polish(rod: Rod, screen: BConnection, a_start, a_goal, check_batch=None, t
             bad, why = int(np.argmax(~stable)), "unstable"
     if bad < len(inner):
         return BConnection(False, S[:bad + 1], A[:bad + 1], B[:bad + 1],
-                           f"{why} at s = {S[bad + 1]:.4g} (a point of alpha)")
+                           f"{why} at s = {S[bad + 1]:.4g} (a point of alpha)",
+                           (float(S[bad + 1]), A[bad + 1].copy()))
     if not arrived:
         return BConnection(False, S.copy(), A, B, f"screen: {screen.reason}")
     return BConnection(True, S.copy(), A, B, "connected")

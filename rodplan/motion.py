@@ -311,8 +311,8 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
     inserted between the continuation's are corrected only to ``B_SCREEN_TOL`` (integrations
     at ``B_SCREEN_RTOL``) before FREECONF tests them, and the points returned are the
     continuation's alone (each on alpha to 1e-10; with need_last they end at the last one
-    before the first failure, the last valid point). A path's edges are densified again in
-    full (:func:`densify_b`).
+    before the first failure, followed by the last valid tested point, polished to 1e-10 and
+    tested again). A path's edges are densified again in full (:func:`densify_b`).
     """
     a0 = np.asarray(a0, dtype=float)
     a1 = np.asarray(a1, dtype=float)
@@ -345,16 +345,25 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
         _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
     tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if verdict_only else {}
-    s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution, **tols)
+    s_in, a_in = r.s, r.alpha
+    if r.failed is not None:  # b_polish's failing point: the gap before it is refined too
+        s_in, a_in = np.append(r.s, r.failed[0]), np.vstack([r.alpha, r.failed[1]])
+    s, A, fresh, error = refine(rod, beta, xi, s_in, a_in, checker.resolution, **tols)
 
     def edge(ok: bool, m: int, why: str) -> BEdge:
         """The edge with the dense points s[:m], A[:m]; with verdict_only the inserted points
         are on alpha only to B_SCREEN_TOL, and the continuation's points up to s[m - 1]
-        stand for them (each on alpha to 1e-10; the last is the last valid point)."""
+        stand for them (each on alpha to 1e-10), and with need_last the last valid point
+        s[m - 1], if inserted, polished to 1e-10 (``newton_tip``) and tested again."""
         if not verdict_only:
             return BEdge(ok, s[:m], A[:m], why)
         keep = r.s <= s[m - 1]
-        return BEdge(ok, r.s[keep], r.alpha[keep], why)
+        s_out, a_out = r.s[keep], r.alpha[keep]
+        if need_last and not ok and fresh[m - 1]:
+            a, conv, stable, _, _ = newton_tip(rod, A[m - 1], beta(s[m - 1]))
+            if conv and stable and checker.check(a[None, :])[0]:
+                s_out, a_out = np.append(s_out, s[m - 1]), np.vstack([a_out, a])
+        return BEdge(ok, s_out, a_out, why)
 
     idx = np.flatnonzero(fresh)
     if len(idx):
@@ -365,6 +374,8 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
                                   "points)")
     if error:
         return edge(False, len(s), error)
+    if r.failed is not None:  # the first failure is the gap's end
+        return edge(False, len(s) - 1, r.reason)
     if r.connected and need_last and not valid(a1):  # alpha(1) was valid, a1 itself is not
         return edge(False, len(s) - 1, "the end point is not valid")
     return edge(r.connected, len(s), r.reason)

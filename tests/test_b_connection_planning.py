@@ -143,14 +143,22 @@ def test_last_valid_is_the_last_valid_point_of_alpha(figure1):
     s1, s2, last = _states(space, a0, a1, a0)
     pair = types.SimpleNamespace(first=last(), second=-1.0)
     assert mv.checkMotion(s1(), s2(), pair) is False
+    # the motion check's last valid point (b_edge verdict_only: its inserted points corrected
+    # loosely, the last valid one polished) is on alpha and valid, and within two resolutions
+    # of the accurate edge's
+    q = b_edge(Checker(fence, 0.25), figure1.rod, a0, a1, need_last=True, verdict_only=True)
+    assert 0.0 < pair.second < 1.0 and pair.second == q.s[-1]
+    assert np.array_equal(to_array(last()), q.alpha[-1])
+    assert fence.check_batch(q.alpha)[0].all()
     e = b_edge(Checker(fence, 0.25), figure1.rod, a0, a1, need_last=True)
     assert not e.connected
-    assert 0.0 < pair.second < 1.0 and pair.second == e.s[-1]
-    assert np.array_equal(to_array(last()), e.alpha[-1])
+    assert np.linalg.norm(q.alpha[-1] - e.alpha[-1]) <= 0.5
+    _, _, _, beta, _ = b_line(figure1.rod.tip(a0), figure1.rod.tip(a1))
+    Tq = figure1.rod.tip(q.alpha)
+    assert max(np.abs(Tq[k] - beta(s)).max() for k, s in enumerate(q.s)) < 1e-8
     # every point up to the last valid one passes the fence; they are alpha(s) of the line
     assert fence.check_batch(e.alpha)[0].all()
     assert np.linalg.norm(np.diff(e.alpha, axis=0), axis=1).max() <= 0.25
-    _, _, _, beta, _ = b_line(figure1.rod.tip(a0), figure1.rod.tip(a1))
     T = figure1.rod.tip(e.alpha)
     assert max(np.abs(T[k] - beta(s)).max() for k, s in enumerate(e.s)) < 1e-8
     # the whole edge without the fence crosses it after the last valid s
