@@ -28,7 +28,10 @@ OMPL; :mod:`rodplan.planning` wraps these in OMPL's classes.
   tip(alpha(s)) = beta(s) holds at each to Newton's tolerance (1e-10). The last valid point is
   the last valid point of alpha before the first failure, with its s; the motion from a to it
   is B-connected. Only vertex-to-vertex simplifications keep a path a chain of B-edges
-  (``interpolating_shortcuts`` False).
+  (``interpolating_shortcuts`` False). The planner's motion check asks only for the verdict
+  (and the last valid point): it screens the pair with a loose continuation first, polishes
+  the screen's points, and corrects the inserted points loosely (``b_edge``'s verdict_only);
+  the edges of the path returned are made again in full.
 
 Default resolution. ``DEFAULT_RESOLUTION`` (``rodplan.connect.A_RESOLUTION``, shared with the
 A-connection experiment; in chart units of the paper's rod, c = (1, 1, 1), length 1) was
