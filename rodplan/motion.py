@@ -28,7 +28,10 @@ OMPL; :mod:`rodplan.planning` wraps these in OMPL's classes.
   tip(alpha(s)) = beta(s) holds at each to Newton's tolerance (1e-10). The last valid point is
   the last valid point of alpha before the first failure, with its s; the motion from a to it
   is B-connected. Only vertex-to-vertex simplifications keep a path a chain of B-edges
-  (``interpolating_shortcuts`` False).
+  (``interpolating_shortcuts`` False). The planner's motion check asks only for the verdict
+  (and the last valid point): it screens the pair with a loose continuation first, polishes
+  the screen's points, and corrects the inserted points loosely (``b_edge``'s verdict_only);
+  the edges of the path returned are made again in full.
 
 Default resolution. ``DEFAULT_RESOLUTION`` (``rodplan.connect.A_RESOLUTION``, shared with the
 A-connection experiment; in chart units of the paper's rod, c = (1, 1, 1), length 1) was
@@ -56,11 +59,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import checks
-from .connect import A_RESOLUTION, b_connect, b_line, fill_alpha, line_points, newton_tip
+from .connect import (
+    A_RESOLUTION,
+    b_connect,
+    b_line,
+    b_polish,
+    b_screen,
+    fill_alpha,
+    line_points,
+    newton_tip,
+)
 from .connect import default_resolution as default_resolution
 from .errors import InvalidInputError
 from .freeconf import FreeConf
 from .mechanics import Rod
+from .tolerances import B_SCREEN_RTOL, B_SCREEN_TOL, NEWTON_TOL, TIP_JACOBIAN_RTOL
 
 #: the motion-check resolution of the paper's rod (module docstring)
 DEFAULT_RESOLUTION = A_RESOLUTION
@@ -218,7 +231,8 @@ class BEdge:
     reason: str
 
 
-def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: float):
+def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: float, *,
+           rtol: float = TIP_JACOBIAN_RTOL, tol: float = NEWTON_TOL):
     """Insert points of alpha until consecutive points are at most ``resolution`` apart.
 
     beta, xi: the straight line in B and its body velocity (``connect.b_line``); s, alpha: the
@@ -231,10 +245,13 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
     interval left, n = ceil(gap / resolution), shortened while the point reached is farther
     than ``resolution`` from the last.
 
+    rtol, tol: the batches' integration and corrector tolerances (``fill_alpha``; the default
+    puts every point on alpha to Newton's tolerance, 1e-10); the stepping is at the default.
+
     Returns (s (n,), alpha (n, 6), inserted (n,) bool, error): error is "" or why the
     refinement stopped; the points then end at the last one reached.
     """
-    s, alpha, fresh, J = fill_alpha(rod, beta, xi, s, alpha, resolution)
+    s, alpha, fresh, J = fill_alpha(rod, beta, xi, s, alpha, resolution, rtol=rtol, tol=tol)
     if J is None:
         _, _, J = rod.tip_and_jacobian(alpha)
     out_s, out_a, inserted = [float(s[0])], [alpha[0].copy()], [False]
@@ -280,11 +297,25 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
     return done()
 
 
-def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge:
+def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False,
+           verdict_only: bool = False) -> BEdge:
     """Try to B-connect a0 (valid) to a1 with every point tested (module docstring).
 
     need_last: the last valid point is wanted even when a1 is invalid (OMPL's lastValid), so
     a1 is tested at the end instead of first (an invalid a1 then costs a continuation).
+    verdict_only (a planner's motion check): only ``connected`` is wanted, and with
+    need_last the last valid point. The pair is screened first (``connect.b_screen``: the
+    continuation at loose tolerances without verdicts; a pair it does not bring to a1 is not
+    connected, and with need_last its points are polished, tested and refined as below, the
+    last valid one of them reported); the screen's points
+    are then corrected together to b_connect's tolerances and tested (``connect.b_polish``:
+    one that is invalid or unstable is a point of alpha, and the pair is not connected), and
+    where one of them is not accepted as a step ``b_connect`` decides as always; the points
+    inserted between the continuation's are corrected only to ``B_SCREEN_TOL`` (integrations
+    at ``B_SCREEN_RTOL``) before FREECONF tests them, and the points returned are the
+    continuation's alone (each on alpha to 1e-10; with need_last they end at the last one
+    before the first failure, followed by the last valid tested point, polished to 1e-10 and
+    tested again). A path's edges are densified again in full (:func:`densify_b`).
     """
     a0 = np.asarray(a0, dtype=float)
     a1 = np.asarray(a1, dtype=float)
@@ -295,28 +326,62 @@ def b_edge(checker: Checker, rod: Rod, a0, a1, need_last: bool = False) -> BEdge
 
     if not need_last and not valid(a1):
         return BEdge(False, s0, A0, "the end point is not valid")
-
+    r = T = None
+    if verdict_only:
+        try:
+            scr = b_screen(rod, a0, a1)
+        except InvalidInputError as e:
+            return BEdge(False, s0, A0, str(e))
+        if not scr.connected and not need_last:
+            return BEdge(False, s0, A0, f"screen: {scr.reason}")
+        st, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
+        if st.all():  # else b_connect refuses them
+            r = b_polish(rod, scr, a0, a1, checker.check, tips=T)
     try:
-        r = b_connect(rod, a0, a1, valid=valid)
+        if r is None:
+            r = b_connect(rod, a0, a1, valid=valid)
     except InvalidInputError as e:  # an end point FREECONF accepts is unstable at rtol 1e-9
         return BEdge(False, s0, A0, str(e))
     if not r.connected and not need_last:  # nobody asks for its points
         return BEdge(False, r.s, r.alpha, r.reason)
-    _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
+    if T is None:
+        _, T, _ = rod.tip_and_jacobian(np.stack([a0, a1]))
     _, _, _, beta, xi = b_line(T[0], T[1])
-    s, A, fresh, error = refine(rod, beta, xi, r.s, r.alpha, checker.resolution)
+    tols = {"rtol": B_SCREEN_RTOL, "tol": B_SCREEN_TOL} if verdict_only else {}
+    s_in, a_in = r.s, r.alpha
+    if r.failed is not None:  # b_polish's failing point: the gap before it is refined too
+        s_in, a_in = np.append(r.s, r.failed[0]), np.vstack([r.alpha, r.failed[1]])
+    s, A, fresh, error = refine(rod, beta, xi, s_in, a_in, checker.resolution, **tols)
+
+    def edge(ok: bool, m: int, why: str) -> BEdge:
+        """The edge with the dense points s[:m], A[:m]; with verdict_only the inserted points
+        are on alpha only to B_SCREEN_TOL, and the continuation's points up to s[m - 1]
+        stand for them (each on alpha to 1e-10), and with need_last the last valid point
+        s[m - 1], if inserted, polished to 1e-10 (``newton_tip``) and tested again."""
+        if not verdict_only:
+            return BEdge(ok, s[:m], A[:m], why)
+        keep = r.s <= s[m - 1]
+        s_out, a_out = r.s[keep], r.alpha[keep]
+        if need_last and not ok and fresh[m - 1]:
+            a, conv, stable, _, _ = newton_tip(rod, A[m - 1], beta(s[m - 1]))
+            if conv and stable and checker.check(a[None, :])[0]:
+                s_out, a_out = np.append(s_out, s[m - 1]), np.vstack([a_out, a])
+        return BEdge(ok, s_out, a_out, why)
+
     idx = np.flatnonzero(fresh)
     if len(idx):
-        ok = checker.check(A[idx])
+        ok = checker._check_motion_points(A[idx])
         if not ok.all():
             j = int(idx[np.argmax(~ok)])
-            return BEdge(False, s[:j], A[:j], f"invalid at s = {s[j]:.4g} (between the "
-                                               "continuation's points)")
+            return edge(False, j, f"invalid at s = {s[j]:.4g} (between the continuation's "
+                                  "points)")
     if error:
-        return BEdge(False, s, A, error)
+        return edge(False, len(s), error)
+    if r.failed is not None:  # the first failure is the gap's end
+        return edge(False, len(s) - 1, r.reason)
     if r.connected and need_last and not valid(a1):  # alpha(1) was valid, a1 itself is not
-        return BEdge(False, s[:-1], A[:-1], "the end point is not valid")
-    return BEdge(r.connected, s, A, r.reason)
+        return edge(False, len(s) - 1, "the end point is not valid")
+    return edge(r.connected, len(s), r.reason)
 
 
 def densify_b(checker: Checker, rod: Rod, W: np.ndarray):
@@ -375,7 +440,7 @@ class StraightLineInB:
         checker.motions += 1
         if B_MAX_EDGE is not None and np.linalg.norm(a1 - a0) > B_MAX_EDGE * checker.resolution:
             return False, a0, 0.0  # not tried (B_MAX_EDGE)
-        e = b_edge(checker, rod, a0, a1, need_last=need_last)
+        e = b_edge(checker, rod, a0, a1, need_last=need_last, verdict_only=True)
         checker.valid_motions += e.connected
         return e.connected, (None if e.connected else e.alpha[-1]), float(e.s[-1])
 
