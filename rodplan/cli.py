@@ -16,6 +16,7 @@ import sys
 from . import commands
 from .commands.common import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, say
 from .errors import InvalidInputError, RodplanError, Terminated
+from .threads import requested
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
     try:
+        requested()  # RODPLAN_THREADS: a bad value is bad input before any work
         return args.run(args)
     except InvalidInputError as e:
         say(str(e))

@@ -7,7 +7,7 @@ result depends only on its arguments, never on where or in which order it runs.
 :func:`run_job` runs the chunks
 
 * in this process (``processes=1``), on ``processes`` local worker processes (spawned, one BLAS
-  thread each, SIGINT ignored: the parent decides), or on a running Dask cluster
+  and one kernel thread each, SIGINT ignored: the parent decides), or on a running Dask cluster
   (``cluster=ADDRESS``, a scheduler address as Dask prints it, e.g. ``tcp://10.0.0.5:8786``;
   the workers must import the same rodplan; a worker lost mid-run has its chunks rerun
   elsewhere by the scheduler);
@@ -53,7 +53,8 @@ PROGRESS_DELAY = 2.0
 #: seconds to wait for a Dask scheduler to answer
 CONNECT_TIMEOUT = 20.0
 #: environment of local worker processes: one BLAS thread (the work is many tiny 6x6 solves)
-WORKER_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: and one kernel thread (rodplan/threads.py): P processes already use P cores
+WORKER_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "RODPLAN_THREADS")
 
 
 class Interrupted(KeyboardInterrupt):

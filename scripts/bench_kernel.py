@@ -16,12 +16,17 @@ Samples are drawn uniformly from the paper's box |a1..a3| <= moment_max, |a4..a6
 3. ``rod.is_stable(A)`` on a (k, 6) batch: states per second;
 4. ``rod.tip(A)`` batch rate and ``rod.equilibrium(a)`` per call (for information);
 5. ``import rodplan`` plus a first call in a fresh interpreter (numba cache warmed first);
-6. agreement of the verdicts with the baseline on the baseline's samples (for information).
+6. agreement of the verdicts with the baseline on the baseline's samples (for information);
+7. with ``--threads 1,2``: the batches' wall time on each kernel thread count
+   (rodplan/threads.py), timed alternately, as speed-ups over the first count: the paper's box
+   (``rod.stability``), stable states in batches as the planner's motion checks make them
+   (``rod.shapes``, 32 and 4 rows) and ``rod.tip_and_jacobian``.
 
-The process is pinned to one core (``--no-pin`` to keep the inherited affinity), so every rate
-is a one-core rate. Run from the repository root::
+The process is pinned to one core (``--no-pin`` to keep the inherited affinity; ``--threads``
+keeps it, and runs 1-6 on its first thread count), so every rate of 1-6 is a one-core rate. Run from the repository root::
 
     python scripts/bench_kernel.py [--samples 2000] [--baseline-samples 50] [--json out.json]
+    python scripts/bench_kernel.py --threads 1,2 --no-subprocess   # 1 against 2 threads
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from scipy.integrate import solve_ivp
 
 import rodplan
 from rodplan.mechanics import _kernel
+from rodplan.threads import set_threads
 
 GOAL_RATIO = 500.0  # baseline / rodplan per single verdict call
 GOAL_BATCH_RATE = 50_000.0  # states per second, one core
@@ -237,6 +243,32 @@ def time_batch(fn, A, repeats: int) -> dict:
     return {"k": len(A), "repeats": repeats, "median_s": t, "rate_per_s": len(A) / t}
 
 
+def measure_threads(rod, settings, A_box, A_stable, repeats: int) -> dict:
+    """Measurement 7: each batch on each thread count, alternately; median wall times and the
+    speed-ups over the first count."""
+    cases = [("rod.stability(A), paper's box", rod.stability, A_box),
+             ("rod.shapes(A, 33), stable, 32 rows", lambda A: rod.shapes(A, 33), A_stable[:32]),
+             ("rod.shapes(A, 33), stable, 4 rows", lambda A: rod.shapes(A, 33), A_stable[:4]),
+             ("rod.tip_and_jacobian(A), stable", rod.tip_and_jacobian, A_stable)]
+    out = []
+    for label, fn, A in cases:
+        times = {n: [] for n in settings}
+        calls = max(1, int(64 // len(A)))  # small batches: several calls per timing
+        for _ in range(repeats):
+            for n in settings:
+                set_threads(n)
+                fn(A)
+                t0 = time.perf_counter()
+                for _ in range(calls):
+                    fn(A)
+                times[n].append((time.perf_counter() - t0) / calls)
+        med = {n: float(np.median(times[n])) for n in settings}
+        out.append({"case": label, "k": len(A), "median_s": med,
+                    "speedup": {n: med[settings[0]] / med[n] for n in settings}})
+    set_threads(None)
+    return {"settings": list(settings), "cases": out}
+
+
 def measure_equilibrium(rod, A, warmup: int) -> dict:
     return summarise(time_single_calls(rod.equilibrium, A, warmup))
 
@@ -354,6 +386,13 @@ def print_report(r: dict) -> None:
                      f"{f['median_s']:.3f} s", "",
                      _goal(f["median_s"], GOAL_FIRST_CALL_S, "<", " s")
                      + f"; cache warm before: {'yes' if f['cache_warm_before'] else 'no'}"))
+    th = r.get("threads")
+    if th is not None:
+        for c in th["cases"]:
+            med = ", ".join(f"{n}: {_us(c['median_s'][n])}" for n in th["settings"])
+            up = ", ".join(f"{c['speedup'][n]:.2f}x" for n in th["settings"][1:])
+            rows.append((f"7 {c['case']}", f"k={c['k']}", med, "",
+                         f"speed-up {up} over {th['settings'][0]} thread(s), per batch"))
     ag = r["agreement"]
     rows.append(("6 verdict agreement with baseline", f"n={ag['n']}",
                  f"{ag['identical_fraction']:.3f}", "", "fraction identical"))
@@ -425,12 +464,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-pin", action="store_true", help="do not pin the process to one core")
     p.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    p.add_argument("--threads", default=None,
+                   help="kernel thread counts to compare, e.g. 1,2 (measurement 7; implies "
+                        "--no-pin)")
     return p.parse_args(argv)
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    if not args.no_pin:
+    settings = [int(t) for t in args.threads.split(",")] if args.threads else None
+    if settings:
+        set_threads(settings[0])  # measurements 1-6 on the first count
+    elif not args.no_pin:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     t_start = time.perf_counter()
     rng = np.random.default_rng(args.seed)
@@ -463,6 +508,9 @@ def main(argv=None) -> int:
     r["tip"] = time_batch(rod.tip, A_tip, args.repeats)
     r["equilibrium"] = measure_equilibrium(rod, A_eq, warmup=5)
     r["agreement"] = measure_agreement(rod, A_base, r["baseline"])
+    if settings:
+        A_many = A_stable if len(A_stable) >= 32 else stable_subset(rod, rng, 64, *box)
+        r["threads"] = measure_threads(rod, settings, A_batch, A_many, args.repeats)
     r["machine"]["loadavg_end"] = os.getloadavg()
     r["wall_s"] = time.perf_counter() - t_start
     print_report(r)

@@ -16,7 +16,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..threads import lanes
+
 _jit = nb.njit(cache=True, nogil=True)
+_jit_rows = nb.njit(cache=True, nogil=True, parallel=True)  # a batch's rows on threads
 
 BLOCK = 8
 
@@ -172,12 +175,24 @@ def self_collision_batch(P, gap, thr, out):
 
 
 @_jit
-def fold_or_self_batch(P, gap, thr, fold_lim, out):
+def _fold_or_self_rows(lane, step, P, gap, thr, fold_lim, out):
+    """Rows lane, lane + step, ... of fold_or_self_batch."""
+    for k in range(lane, P.shape[0], step):
+        out[k] = max_turning(P[k])[0] > fold_lim or self_collision(P[k], gap, thr)[0]
+
+
+@_jit_rows
+def fold_or_self_batch(P, gap, thr, fold_lim, out, threads=1):
     """out[k] = centre line P[k] folds (a turning angle > fold_lim between consecutive
     segments, see max_turning) or collides with itself (self_collision): FREECONF's
-    self-collision test of a batch in one call."""
-    for k in range(P.shape[0]):
-        out[k] = max_turning(P[k])[0] > fold_lim or self_collision(P[k], gap, thr)[0]
+    self-collision test of a batch in one call, its rows on ``threads`` threads (as the rod's
+    batches, rodplan/mechanics/_kernel.py)."""
+    t = lanes(P.shape[0], threads)
+    if t == 1:
+        _fold_or_self_rows(0, 1, P, gap, thr, fold_lim, out)
+    else:
+        for lane in nb.prange(t):
+            _fold_or_self_rows(lane, t, P, gap, thr, fold_lim, out)
 
 
 @_jit

@@ -142,6 +142,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..threads import lanes
 from ..tolerances import VERDICT_ATOL_RATIO
 
 NY = 90
@@ -226,6 +227,11 @@ _P = np.array(
 # reassoc: with reassociation LLVM may vectorise a floating-point sum differently for two
 # specialisations of one function (array layouts), so results would depend on which ran first.
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
+# the batched entry points: their rows on ``threads`` threads (rodplan/threads.py). Each row is
+# computed alone with its own scratch by a serial function of rows ``lane, lane + t, ...``,
+# which the entry point calls once (t = 1: no parallel region is started) or from a prange
+# over the t lanes, so a row gives the same bits on any number of threads.
+_jit_rows = nb.njit(cache=True, nogil=True, parallel=True, fastmath={"contract", "nsz", "arcp"})
 
 
 @_jit
@@ -1434,17 +1440,28 @@ def verdict(a, ci, rtol, atol, screen_rtol, info):
 
 
 @_jit
-def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
-    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
-    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED."""
-    info = np.zeros(4)
-    for k in range(A.shape[0]):
+def _verdict_rows(lane, step, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
+    """Rows lane, lane + step, ... of verdict_batch."""
+    for k in range(lane, A.shape[0], step):
         if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
             out[k] = UNSTABLE
             t_first[k] = 0.0
             continue
+        info = np.zeros(4)
         out[k] = verdict(A[k], ci, rtol, atol, screen_rtol, info)
         t_first[k] = info[0]
+
+
+@_jit_rows
+def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first, threads=1):
+    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
+    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED. On ``threads`` threads."""
+    t = lanes(A.shape[0], threads)
+    if t == 1:
+        _verdict_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
+    else:
+        for lane in nb.prange(t):
+            _verdict_rows(lane, t, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
 
 
 @_jit
@@ -1465,14 +1482,14 @@ def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
 
 
 @_jit
-def tip_batch(A, ci, rtol, atol, out_R, out_p, status):
-    """Tip pose q(1) for each row of A (status FAILED if the integration failed)."""
+def _tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
+    """Rows lane, lane + step, ... of tip_batch."""
     no_conj = np.empty(0)
-    y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    info = np.zeros(4)
-    for k in range(A.shape[0]):
+    for k in range(lane, A.shape[0], step):
+        y_end = np.empty(NY)
+        info = np.zeros(4)
         st = integrate(
             A[k], ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info, no_conj
         )
@@ -1483,23 +1500,24 @@ def tip_batch(A, ci, rtol, atol, out_R, out_p, status):
             out_p[k, i] = y_end[87 + i]
 
 
-@_jit
-def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
-                positions):
-    """Verdict, tip pose and centre line at t_nodes for each row of A (FREECONF's pass).
+@_jit_rows
+def tip_batch(A, ci, rtol, atol, out_R, out_p, status, threads=1):
+    """Tip pose q(1) for each row of A (status FAILED if the integration failed); on
+    ``threads`` threads."""
+    t = lanes(A.shape[0], threads)
+    if t == 1:
+        _tip_rows(0, 1, A, ci, rtol, atol, out_R, out_p, status)
+    else:
+        for lane in nb.prange(t):
+            _tip_rows(lane, t, A, ci, rtol, atol, out_R, out_p, status)
 
-    The screening pass (no pose) settles most unstable points; the others are integrated with
-    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
-    alone decides (the same verdicts; faster where most points are stable, as along a motion
-    between valid states). status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
-    conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
-    positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
-    """
-    y_end = np.empty(NY)
-    info = np.zeros(4)
+
+@_jit
+def _shape_rows(lane, step, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first,
+                tips, positions):
+    """Rows lane, lane + step, ... of shape_batch."""
     m = t_nodes.shape[0]
-    buf = np.empty((m, 3))
-    for k in range(A.shape[0]):
+    for k in range(lane, A.shape[0], step):
         for i in range(4):
             for j in range(4):
                 tips[k, i, j] = 0.0
@@ -1508,6 +1526,9 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
             status[k] = UNSTABLE
             t_first[k] = 0.0
             continue
+        y_end = np.empty(NY)
+        info = np.zeros(4)
+        buf = np.empty((m, 3))
         st = two_pass(A[k], ci, rtol, atol, screen_rtol, OPT_POSE, t_nodes, I_P, I_P + 3,
                       y_end, buf, info)
         status[k] = st
@@ -1522,6 +1543,29 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
                     positions[k, i, j] = buf[i, j]
 
 
+@_jit_rows
+def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
+                positions, threads=1):
+    """Verdict, tip pose and centre line at t_nodes for each row of A (FREECONF's pass), on
+    ``threads`` threads.
+
+    The screening pass (no pose) settles most unstable points; the others are integrated with
+    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
+    alone decides (the same verdicts; faster where most points are stable, as along a motion
+    between valid states). status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
+    conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
+    positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
+    """
+    t = lanes(A.shape[0], threads)
+    if t == 1:
+        _shape_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first,
+                    tips, positions)
+    else:
+        for lane in nb.prange(t):
+            _shape_rows(lane, t, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status,
+                        t_first, tips, positions)
+
+
 @_jit
 def jacobian_to_physical(y, length, out):
     """J(1) of a rod of the given length from the unit rod's state y (rod.py's module
@@ -1534,35 +1578,27 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
-                       jac, status):
-    """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
-    (Newton, continuation), with the verdict (``two_pass``, screened at ``screen_rtol``) or
-    (``verdict`` False) without it: unit scaling (a * scale), the chart test, the integration,
-    and the tips and J scaled back.
-
-    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
-    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
-    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
-    """
+def _tip_jacobian_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
+                       verdict, tips, jac, status):
+    """Rows lane, lane + step, ... of tip_jacobian_batch."""
     no_conj = np.empty(0)
-    y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    info = np.zeros(4)
-    u = np.empty(6)
-    for k in range(A.shape[0]):
+    for k in range(lane, A.shape[0], step):
         for i in range(4):
             for j in range(4):
                 tips[k, i, j] = np.nan
         for i in range(6):
             for j in range(6):
                 jac[k, i, j] = np.nan
+        u = np.empty(6)
         for i in range(6):
             u[i] = A[k, i] * scale[i]
         if chart_nu2(u, ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
             status[k] = UNSTABLE
             continue
+        y_end = np.empty(NY)
+        info = np.zeros(4)
         if verdict:
             st = two_pass(u, ci, rtol, atol, screen_rtol, OPT_POSE, t_out, 0, 1, y_end, y_out,
                           info)
@@ -1580,11 +1616,34 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
             jacobian_to_physical(y_end, length, jac[k])
 
 
+@_jit_rows
+def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
+                       jac, status, threads=1):
+    """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
+    (Newton, continuation), with the verdict (``two_pass``, screened at ``screen_rtol``) or
+    (``verdict`` False) without it: unit scaling (a * scale), the chart test, the integration,
+    and the tips and J scaled back. On ``threads`` threads.
+
+    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
+    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
+    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
+    """
+    t = lanes(A.shape[0], threads)
+    if t == 1:
+        _tip_jacobian_rows(0, 1, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
+                           verdict, tips, jac, status)
+    else:
+        for lane in nb.prange(t):
+            _tip_jacobian_rows(lane, t, A, scale, length, ci, chart_tol, rtol, atol,
+                               screen_rtol, verdict, tips, jac, status)
+
+
 @_jit
 def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, stable,
-                    s_first, tips, positions):
+                    s_first, tips, positions, threads=1):
     """Rod.shapes in one call for physical chart points A (k, 6): unit scaling (a * scale),
-    the chart test, the verdict, tips and centre lines (scaled back by ``length``).
+    the chart test, the verdict, tips and centre lines (scaled back by ``length``); the rows on
+    ``threads`` threads (shape_batch).
 
     stable (k,) bool; s_first (k,): first conjugate point's arclength (upper bound of its
     step), inf if stable, 0 outside the chart. Returns (STABLE, -1), or (NOT_FINITE, row) for
@@ -1600,7 +1659,7 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
     status = np.empty(k, np.int64)
     t_first = np.empty(k)
     shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
-                positions)
+                positions, threads)
     for r in range(k):
         if status[r] == FAILED:
             return FAILED, r
@@ -1618,7 +1677,8 @@ def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_
 
 
 @_jit
-def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, stable, s_first):
+def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, stable, s_first,
+                    threads=1):
     """Rod.stability in one call for physical chart points A (k, 6); returns as
     freeconf_shapes."""
     k = A.shape[0]
@@ -1630,7 +1690,7 @@ def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, st
             U[r, i] = A[r, i] * scale[i]
     out = np.empty(k, np.int64)
     t_first = np.empty(k)
-    verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
+    verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first, threads)
     for r in range(k):
         if out[r] == FAILED:
             return FAILED, r

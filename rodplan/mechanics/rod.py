@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import IntegrationError, InvalidInputError
+from ..threads import threads
 from ..tolerances import (
     ACCURATE_ATOL,
     ACCURATE_RTOL,
@@ -182,7 +183,8 @@ class Rod:
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
         st, row = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                                     verdict_atol(rtol), SCREEN_RTOL, stable, s_first)
+                                     verdict_atol(rtol), SCREEN_RTOL, stable, s_first,
+                                     threads())
         self._raise_for(A, st, row)
         return stable, s_first
 
@@ -222,7 +224,7 @@ class Rod:
         R = np.empty((k, 3, 3))
         p = np.empty((k, 3))
         st = np.empty(k, np.int64)
-        _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st)
+        _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st, threads())
         if np.any(st == _k.FAILED):
             i = int(np.argmax(st == _k.FAILED))
             raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
@@ -325,7 +327,7 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st)
+                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st, threads())
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
@@ -425,7 +427,7 @@ class Rod:
         pos = np.zeros((k, n, 3))
         st, row = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
                                      verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes,
-                                     stable, s_first, tips, pos)
+                                     stable, s_first, tips, pos, threads())
         self._raise_for(A, st, row)
         return stable, s_first, tips, pos
 

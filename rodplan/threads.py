@@ -1,0 +1,119 @@
+"""How many threads run the rows of a batched kernel call (``RODPLAN_THREADS``).
+
+The batched kernels (the rod's verdicts, shapes, tips and J(1), the centre lines' fold and
+self-collision test) check independent rows: each row is computed alone, with its own
+scratch, so a batch gives the same bits on any number of threads. They take the thread count
+as their last argument; :func:`threads` is what rodplan passes.
+
+* Default: the cores this process may use (``os.sched_getaffinity``), capped by numba's
+  ``NUMBA_NUM_THREADS`` (the threads numba starts).
+* ``RODPLAN_THREADS=N`` overrides it (1: serial; above ``NUMBA_NUM_THREADS`` capped);
+  :func:`set_threads` does so in a running process.
+* Serial anyway: batches of fewer than ``MIN_PARALLEL_ROWS`` rows (no parallel region is
+  started for them, see :func:`lanes`), processes forked from one that used GNU OpenMP (its
+  runtime is not fork-safe: a child entering a parallel region is killed), and numba's
+  ``workqueue`` threading layer (numba's fallback when neither TBB nor OpenMP loads): it is
+  not thread-safe and aborts the process when two threads enter it at once, which OMPL's
+  planner threads and Dask's worker threads can do, as the kernels release the GIL.
+
+numba picks its layer itself (TBB if installed, else OpenMP, else workqueue); rodplan does not
+pin it, so a user's ``NUMBA_THREADING_LAYER`` is honoured.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba as nb
+
+from .errors import InvalidInputError
+
+#: the environment variable that sets the thread count
+ENV = "RODPLAN_THREADS"
+#: batches with fewer rows run serially: starting a parallel region and waking the other
+#: threads costs about as much as a row of the cheapest kind (an unstable point screened
+#: out, ~10 us), and far more on a loaded machine (scripts/bench_kernel.py --threads)
+MIN_PARALLEL_ROWS = 4
+#: numba threading layers that may be entered by several threads at once
+THREADSAFE_LAYERS = ("tbb", "omp")
+
+_threads: int | None = None  # resolved on first use
+
+
+def available() -> int:
+    """The cores this process may run on, capped by ``numba.config.NUMBA_NUM_THREADS``."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, int(nb.config.NUMBA_NUM_THREADS)))
+
+
+def parse(value: str) -> int:
+    """The thread count a ``RODPLAN_THREADS`` value asks for (capped by :func:`available`'s
+    numba limit). Raises InvalidInputError for anything but a positive integer."""
+    try:
+        n = int(value.strip())
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise InvalidInputError(f"{ENV} must be a positive integer (1 = serial), got {value!r}")
+    return min(n, int(nb.config.NUMBA_NUM_THREADS))
+
+
+def _layer_threadsafe() -> bool:
+    """Start numba's threading layer (if not yet) and say whether it is thread-safe."""
+    try:
+        nb.get_num_threads()  # launches the layer
+        return nb.threading_layer() in THREADSAFE_LAYERS
+    except (ValueError, ImportError, OSError):  # no layer could be loaded
+        return False
+
+
+def requested() -> int | None:
+    """The thread count ``RODPLAN_THREADS`` asks for, None if unset or empty; raises
+    InvalidInputError for a bad value (the command line checks it before any work)."""
+    value = os.environ.get(ENV, "").strip()
+    return parse(value) if value else None
+
+
+def threads() -> int:
+    """The thread count the batched kernels get (see the module docstring)."""
+    global _threads
+    if _threads is None:
+        n = requested() or available()
+        _threads = n if n == 1 or _layer_threadsafe() else 1
+    return _threads
+
+
+def set_threads(n: int | None) -> None:
+    """Use n threads from now on in this process (None: ``RODPLAN_THREADS`` or the default
+    again, resolved at the next use)."""
+    global _threads
+    _threads = None if n is None else parse(str(n))
+    if _threads is not None and _threads > 1 and not _layer_threadsafe():
+        _threads = 1
+
+
+def _after_fork_in_child() -> None:
+    global _threads
+    try:
+        layer = nb.threading_layer()
+    except ValueError:  # no parallel layer started in the parent: the child may use one
+        return
+    if layer == "omp":
+        _threads = 1
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+@nb.njit(cache=True, nogil=True)
+def lanes(n, threads):
+    """Threads that run a batch of n rows: 1 below MIN_PARALLEL_ROWS rows or with threads < 2
+    (the caller then runs the rows in its own thread, starting no parallel region), else
+    min(threads, n). Lane j of t takes rows j, j + t, j + 2t, ...: neighbouring rows (the
+    points along one motion, stable and costly together) are spread over the threads."""
+    if n < MIN_PARALLEL_ROWS or threads < 2:
+        return 1
+    return min(threads, n)
