@@ -28,7 +28,7 @@ from rodplan.tolerances import CHART_TOL, SCREEN_RTOL, VERDICT_RTOL, verdict_ato
 
 needs_two = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                reason="numba starts a single thread on this machine")
-FAILING = (0.0, 1.0, 1.0, 1e200, 1e200, 1e200)  # forces so large the integration overflows
+FAILING = (0.0, 1e300, 1e300, 0.0, 0.0, 0.0)  # moments so large the first step overflows
 
 
 @pytest.fixture
@@ -119,7 +119,7 @@ def test_the_lowest_failing_row_is_reported(rod, points, two_threads):
         B = A.copy()
         B[[150, 60]] = np.nan
         assert _k.stability_batch(B, *args[1:], stable, s_first, threads) == (_k.NOT_FINITE, 60)
-    with pytest.raises(IntegrationError, match=r"1e\+200"):
+    with pytest.raises(IntegrationError, match=r"1e\+300"):
         rod.shapes(A, 9)
     R = np.empty((k, 3, 3))
     st = np.empty(k, np.int64)
