@@ -10,7 +10,7 @@ as their last argument; :func:`threads` is what rodplan passes.
 * ``RODPLAN_THREADS=N`` overrides it (1: serial; above ``NUMBA_NUM_THREADS`` capped);
   :func:`set_threads` does so in a running process.
 * Serial anyway: batches of fewer than ``MIN_PARALLEL_ROWS`` rows (no parallel region is
-  started for them, see :func:`lanes`), processes forked from one that used GNU OpenMP (its
+  started for them, see :func:`threads`), processes forked from one that used GNU OpenMP (its
   runtime is not fork-safe: a child entering a parallel region is killed), and numba's
   ``workqueue`` threading layer (numba's fallback when neither TBB nor OpenMP loads): it is
   not thread-safe and aborts the process when two threads enter it at once, which OMPL's
@@ -77,12 +77,21 @@ def requested() -> int | None:
     return parse(value) if value else None
 
 
-def threads() -> int:
-    """The thread count the batched kernels get (see the module docstring)."""
+def threads(rows: int | None = None) -> int:
+    """The thread count the batched kernels get (see the module docstring); for a batch of
+    ``rows`` rows, 1 if there are fewer than MIN_PARALLEL_ROWS.
+
+    The kernels run the rows on t = min(threads, rows) threads: lane j of t takes rows j,
+    j + t, j + 2t, ..., so neighbouring rows (the points along one motion, stable and costly
+    together) are spread over the threads; with t = 1 the caller's thread runs them all and no
+    parallel region is started. (The threshold is applied here, not in the compiled kernels:
+    numba's cache of a kernel would not see an edit of this file.)"""
     global _threads
     if _threads is None:
         n = requested() or available()
         _threads = n if n == 1 or _layer_threadsafe() else 1
+    if rows is not None and rows < MIN_PARALLEL_ROWS:
+        return 1
     return _threads
 
 
@@ -106,14 +115,3 @@ def _after_fork_in_child() -> None:
 
 
 os.register_at_fork(after_in_child=_after_fork_in_child)
-
-
-@nb.njit(cache=True, nogil=True)
-def lanes(n, threads):
-    """Threads that run a batch of n rows: 1 below MIN_PARALLEL_ROWS rows or with threads < 2
-    (the caller then runs the rows in its own thread, starting no parallel region), else
-    min(threads, n). Lane j of t takes rows j, j + t, j + 2t, ...: neighbouring rows (the
-    points along one motion, stable and costly together) are spread over the threads."""
-    if n < MIN_PARALLEL_ROWS or threads < 2:
-        return 1
-    return min(threads, n)

@@ -23,7 +23,8 @@ Samples are drawn uniformly from the paper's box |a1..a3| <= moment_max, |a4..a6
    (``rod.shapes``, 32 and 4 rows) and ``rod.tip_and_jacobian``.
 
 The process is pinned to one core (``--no-pin`` to keep the inherited affinity; ``--threads``
-keeps it, and runs 1-6 on its first thread count), so every rate of 1-6 is a one-core rate. Run from the repository root::
+keeps it, and runs 1-6 on its first thread count), so every rate of 1-6 is a one-core rate.
+Run from the repository root::
 
     python scripts/bench_kernel.py [--samples 2000] [--baseline-samples 50] [--json out.json]
     python scripts/bench_kernel.py --threads 1,2 --no-subprocess   # 1 against 2 threads

@@ -35,7 +35,7 @@ FAILING = (0.0, 1e300, 1e300, 0.0, 0.0, 0.0)  # moments so large the first step 
 def two_threads():
     """Two kernel threads for the test, then the process's setting again."""
     T.set_threads(2)
-    assert T.threads() == 2  # a thread-safe layer was found, or the test means nothing
+    assert T.threads(1000) == 2  # a thread-safe layer was found, or the test means nothing
     yield
     T.set_threads(None)
 
@@ -79,11 +79,13 @@ def _assert_bitwise(a: dict, b: dict) -> None:
         assert x.tobytes() == y.tobytes(), key  # NaN == NaN, +0 != -0
 
 
-def test_lanes():
-    assert T.lanes(T.MIN_PARALLEL_ROWS - 1, 2) == 1  # tiny batches: no parallel region
-    assert T.lanes(1000, 1) == 1
-    assert T.lanes(T.MIN_PARALLEL_ROWS, 2) == 2
-    assert T.lanes(5, 8) == 5
+@needs_two
+def test_tiny_batches_run_serially(two_threads):
+    assert T.threads() == 2
+    assert T.threads(T.MIN_PARALLEL_ROWS - 1) == 1  # no parallel region for them
+    assert T.threads(T.MIN_PARALLEL_ROWS) == 2
+    T.set_threads(1)
+    assert T.threads(1000) == 1
 
 
 @needs_two

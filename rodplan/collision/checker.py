@@ -207,7 +207,7 @@ class RodCollision:
         if self._self.name == "numba":  # the fast path: both tests in one kernel call
             out = np.empty(len(P), dtype=np.bool_)
             _g.fold_or_self_batch(P, self.skip_gap(n), 2.0 * self.r_eff, ds / self.radius, out,
-                                  threads())
+                                  threads(len(P)))
             return out
         fold = np.array([_g.max_turning(p)[0] > ds / self.radius for p in P], dtype=bool)
         hit = self._self.batch(P, self.skip_gap(n), 2.0 * self.r_eff)

@@ -16,8 +16,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..threads import lanes
-
 _jit = nb.njit(cache=True, nogil=True)
 _jit_rows = nb.njit(cache=True, nogil=True, parallel=True)  # a batch's rows on threads
 
@@ -187,8 +185,8 @@ def fold_or_self_batch(P, gap, thr, fold_lim, out, threads=1):
     segments, see max_turning) or collides with itself (self_collision): FREECONF's
     self-collision test of a batch in one call, its rows on ``threads`` threads (as the rod's
     batches, rodplan/mechanics/_kernel.py)."""
-    t = lanes(P.shape[0], threads)
-    if t == 1:
+    t = min(threads, P.shape[0])
+    if t <= 1:
         _fold_or_self_rows(0, 1, P, gap, thr, fold_lim, out)
     else:
         for lane in nb.prange(t):

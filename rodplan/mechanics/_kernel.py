@@ -142,7 +142,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..threads import lanes
 from ..tolerances import VERDICT_ATOL_RATIO
 
 NY = 90
@@ -227,10 +226,10 @@ _P = np.array(
 # reassoc: with reassociation LLVM may vectorise a floating-point sum differently for two
 # specialisations of one function (array layouts), so results would depend on which ran first.
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
-# the batched entry points: their rows on ``threads`` threads (rodplan/threads.py). Each row is
-# computed alone with its own scratch by a serial function of rows ``lane, lane + t, ...``,
-# which the entry point calls once (t = 1: no parallel region is started) or from a prange
-# over the t lanes, so a row gives the same bits on any number of threads.
+# the batched entry points: their rows on t = min(threads, rows) threads (rodplan/threads.py).
+# Each row is computed alone with its own scratch by a serial function of rows ``lane,
+# lane + t, ...``, which the entry point calls once (t = 1: no parallel region is started) or
+# from a prange over the t lanes, so a row gives the same bits on any number of threads.
 _jit_rows = nb.njit(cache=True, nogil=True, parallel=True, fastmath={"contract", "nsz", "arcp"})
 
 
@@ -1456,8 +1455,8 @@ def _verdict_rows(lane, step, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_
 def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first, threads=1):
     """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
     chart, nu <= chart_tol, not integrated; t_first 0) or FAILED. On ``threads`` threads."""
-    t = lanes(A.shape[0], threads)
-    if t == 1:
+    t = min(threads, A.shape[0])
+    if t <= 1:
         _verdict_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
     else:
         for lane in nb.prange(t):
@@ -1504,8 +1503,8 @@ def _tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
 def tip_batch(A, ci, rtol, atol, out_R, out_p, status, threads=1):
     """Tip pose q(1) for each row of A (status FAILED if the integration failed); on
     ``threads`` threads."""
-    t = lanes(A.shape[0], threads)
-    if t == 1:
+    t = min(threads, A.shape[0])
+    if t <= 1:
         _tip_rows(0, 1, A, ci, rtol, atol, out_R, out_p, status)
     else:
         for lane in nb.prange(t):
@@ -1556,8 +1555,8 @@ def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_fi
     conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
     positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
     """
-    t = lanes(A.shape[0], threads)
-    if t == 1:
+    t = min(threads, A.shape[0])
+    if t <= 1:
         _shape_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first,
                     tips, positions)
     else:
@@ -1628,8 +1627,8 @@ def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
     verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
     jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
     """
-    t = lanes(A.shape[0], threads)
-    if t == 1:
+    t = min(threads, A.shape[0])
+    if t <= 1:
         _tip_jacobian_rows(0, 1, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
                            verdict, tips, jac, status)
     else:

@@ -184,7 +184,7 @@ class Rod:
         s_first = np.empty(k)
         st, row = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
                                      verdict_atol(rtol), SCREEN_RTOL, stable, s_first,
-                                     threads())
+                                     threads(k))
         self._raise_for(A, st, row)
         return stable, s_first
 
@@ -224,7 +224,7 @@ class Rod:
         R = np.empty((k, 3, 3))
         p = np.empty((k, 3))
         st = np.empty(k, np.int64)
-        _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st, threads())
+        _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st, threads(k))
         if np.any(st == _k.FAILED):
             i = int(np.argmax(st == _k.FAILED))
             raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
@@ -327,7 +327,7 @@ class Rod:
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
         _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st, threads())
+                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st, threads(k))
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
@@ -427,7 +427,7 @@ class Rod:
         pos = np.zeros((k, n, 3))
         st, row = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
                                      verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes,
-                                     stable, s_first, tips, pos, threads())
+                                     stable, s_first, tips, pos, threads(k))
         self._raise_for(A, st, row)
         return stable, s_first, tips, pos
 
