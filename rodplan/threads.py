@@ -24,9 +24,18 @@ from __future__ import annotations
 
 import os
 
-import numba as nb
+# GNU OpenMP's threads spin while they wait (for the next parallel region, and the caller at a
+# region's end): on a loaded machine a batch of a few rows then took ~10 ms on two threads
+# against 0.3-2 ms on one, the spinning thread holding the core the other one waited for
+# (scripts/bench_kernel.py --threads 1,2; about the same as one thread with passive waiting),
+# and an idle spinning thread takes a core from everything else. Passive waiting sleeps
+# instead. libgomp reads this once, when numba loads its OpenMP layer (the first parallel
+# call), so it is set before; a user's own value is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
-from .errors import InvalidInputError
+import numba as nb  # noqa: E402
+
+from .errors import InvalidInputError  # noqa: E402
 
 #: the environment variable that sets the thread count
 ENV = "RODPLAN_THREADS"
