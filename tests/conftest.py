@@ -2,13 +2,19 @@
 
 BLAS threads: on a small loaded machine OpenBLAS's default threading makes the many small
 dense eigenvalue and solve calls of the tests 30-150x slower; one thread is faster here. Set
-before numpy is imported by any test module.
+before numpy is imported by any test module. Kernel threads (RODPLAN_THREADS): one per
+pytest-xdist worker.
 """
 
 import os
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+# pytest-xdist workers (`-n 2`) already use the cores: one kernel thread each (two workers of
+# two threads made 5 test files 1.2x slower in wall time on 2 cores). tests/test_threads.py
+# runs the kernels on two threads itself (rodplan.threads.set_threads).
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("RODPLAN_THREADS", "1")
 
 # the shared helpers (numpy only after the variables above are set)
 import csv  # noqa: E402
