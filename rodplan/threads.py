@@ -39,9 +39,9 @@ from .errors import InvalidInputError  # noqa: E402
 
 #: the environment variable that sets the thread count
 ENV = "RODPLAN_THREADS"
-#: batches with fewer rows run serially: starting a parallel region and waking the other
-#: threads costs about as much as a row of the cheapest kind (an unstable point screened
-#: out, ~10 us), and far more on a loaded machine (scripts/bench_kernel.py --threads)
+#: batches with fewer rows run serially: waking the other thread costs about as much as a
+#: cheap row (an unstable point screened out, 30-60 us here), far more on a loaded machine;
+#: two lanes of 2 or 3 rows gained nothing at load 3-6 (0.88-0.95x for stable rows)
 MIN_PARALLEL_ROWS = 4
 #: numba threading layers that may be entered by several threads at once
 THREADSAFE_LAYERS = ("tbb", "omp")
