@@ -8,7 +8,8 @@ as their last argument; :func:`threads` is what rodplan passes.
 * Default: the cores this process may use (``os.sched_getaffinity``), capped by numba's
   ``NUMBA_NUM_THREADS`` (the threads numba starts).
 * ``RODPLAN_THREADS=N`` overrides it (1: serial; above ``NUMBA_NUM_THREADS`` capped);
-  :func:`set_threads` does so in a running process.
+  :func:`set_threads` does so in a running process. With numba's OpenMP layer
+  ``OMP_NUM_THREADS`` caps it too (libgomp runs no more threads than that).
 * Serial anyway: batches of fewer than ``MIN_PARALLEL_ROWS`` rows (no parallel region is
   started for them, see :func:`threads`), processes forked from one that used GNU OpenMP (its
   runtime is not fork-safe: a child entering a parallel region is killed), and numba's
@@ -70,13 +71,23 @@ def parse(value: str) -> int:
     return min(n, int(nb.config.NUMBA_NUM_THREADS))
 
 
-def _layer_threadsafe() -> bool:
-    """Start numba's threading layer (if not yet) and say whether it is thread-safe."""
+def _layer_threads(n: int) -> int:
+    """Start numba's threading layer (if not yet) and say how many of n threads it runs: 1 if
+    it is not thread-safe or none loads; with GNU OpenMP at most ``OMP_NUM_THREADS`` (libgomp
+    gives numba's parallel regions no more threads than that)."""
     try:
         nb.get_num_threads()  # launches the layer
-        return nb.threading_layer() in THREADSAFE_LAYERS
+        layer = nb.threading_layer()
     except (ValueError, ImportError, OSError):  # no layer could be loaded
-        return False
+        return 1
+    if layer not in THREADSAFE_LAYERS:
+        return 1
+    if layer == "omp":
+        try:
+            n = min(n, max(1, int(os.environ.get("OMP_NUM_THREADS", "").split(",")[0])))
+        except ValueError:
+            pass
+    return n
 
 
 def requested() -> int | None:
@@ -98,7 +109,7 @@ def threads(rows: int | None = None) -> int:
     global _threads
     if _threads is None:
         n = requested() or available()
-        _threads = n if n == 1 or _layer_threadsafe() else 1
+        _threads = n if n == 1 else _layer_threads(n)
     if rows is not None and rows < MIN_PARALLEL_ROWS:
         return 1
     return _threads
@@ -109,8 +120,8 @@ def set_threads(n: int | None) -> None:
     again, resolved at the next use)."""
     global _threads
     _threads = None if n is None else parse(str(n))
-    if _threads is not None and _threads > 1 and not _layer_threadsafe():
-        _threads = 1
+    if _threads is not None and _threads > 1:
+        _threads = _layer_threads(_threads)
 
 
 def _after_fork_in_child() -> None:

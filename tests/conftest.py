@@ -8,7 +8,9 @@ pytest-xdist worker.
 
 import os
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+# (not OMP_NUM_THREADS: numpy's OpenBLAS reads OPENBLAS_NUM_THREADS first, and libgomp would
+# cap numba's OpenMP threads at it, so tests/test_threads.py could not run two)
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 # pytest-xdist workers (`-n 2`) already use the cores: one kernel thread each (two workers of
 # two threads made 5 test files 1.2x slower in wall time on 2 cores). tests/test_threads.py
