@@ -208,7 +208,11 @@ def densify(checker: Checker, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(rows), np.concatenate(flags)
 
 
-#: smallest continuation step of the refinement (in s) before it gives up
+#: smallest continuation step of the refinement (in s) before it gives up: a step is never
+#: shorter, accepted or not (where the continuation stepped from one branch of alpha to
+#: another, alpha from a gap's left point ends away from its right point, and steps of
+#: 1/n of the s left would approach the right end forever: one B-edge of c = (1, 0.7, 1.6)
+#: inserted 100,000 such points in 190 s of CPU before this bound)
 REFINE_DS_MIN = 1e-7
 #: most points the refinement inserts into one edge
 REFINE_MAX_POINTS = 100_000
@@ -269,6 +273,10 @@ def refine(rod: Rod, beta, xi, s: np.ndarray, alpha: np.ndarray, resolution: flo
                 return done(f"more than {REFINE_MAX_POINTS} points needed near s = {sl:.4g}")
             n = math.ceil(float(np.linalg.norm(ar - al)) / resolution)  # >= 2
             ds = (sr - sl) / n
+            if ds < REFINE_DS_MIN:  # alpha from the left point does not lead to the right one
+                return done(f"refinement stalled at s = {sl:.4g}: alpha from s = {s[k]:.4g} "
+                            f"ends {float(np.linalg.norm(ar - al)):.3g} from the point at "
+                            f"s = {sr:.4g}")
             while True:
                 try:
                     pred = al + ds * np.linalg.solve(Jl, xi(sl))
