@@ -48,7 +48,7 @@ from ..jobs import Job, run_job
 from ..motion import LOCAL_CONNECTIONS
 from ..problem import Problem
 from ._ompl import og, ot
-from .bconnection import set_b_range
+from .bconnection import set_b_planner
 from .registry import VALID_MILESTONES, make_planner, planner_class
 from .solve import _Run, check_resolution, ompl_seconds, seed_rngs
 
@@ -291,7 +291,7 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
         key, kind = prop.rsplit(" ", 1)
         bench.addExperimentParameter(key, kind, _property_value(value))
     planner = make_planner(name, run.si, params)
-    set_b_range(planner, name, params, run)
+    set_b_planner(planner, name, params, run)
     if name in VALID_MILESTONES:
         # LazyPRM(star) allocate their milestone sampler in setup(): set them up here, with
         # the valid-milestone sampler, then give the space its plain sampler back, which OMPL's

@@ -46,7 +46,7 @@ from ..problem import Problem
 from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
-from .bconnection import set_b_range
+from .bconnection import set_b_planner
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .goal import PoseGoalRegion
 from .metric import chart_scale
@@ -305,7 +305,7 @@ class _Run:
             set_params(planner, planner_name, dict(params))
         else:
             planner = make_planner(planner_name, self.si, params)
-        set_b_range(planner, planner_name, params, self)
+        set_b_planner(planner, planner_name, params, self)
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds, clock)
         try:
