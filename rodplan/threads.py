@@ -1,42 +1,36 @@
-"""How many threads run the rows of a batched kernel call (``RODPLAN_THREADS``).
+"""How many threads run the rows of a batched kernel call (``RODPLAN_THREADS``), and running
+them (:func:`run_rows`).
 
 The batched kernels (the rod's verdicts, shapes, tips and J(1), the centre lines' fold and
 self-collision test) check independent rows: each row is computed alone, with its own
-scratch, so a batch gives the same bits on any number of threads. They take the thread count
-as their last argument; :func:`threads` is what rodplan passes.
+scratch, so a batch gives the same bits on any number of threads. Each is a serial compiled
+function of the rows ``lane, lane + step, ...`` that releases the GIL; :func:`run_rows` calls
+it once (one thread) or on t threads at once, lane j of t on thread j (the caller's thread
+is lane 0). These are Python threads, not numba's ``parallel=True``: a parallel kernel
+compiles its callees (the integrator) twice more, which doubled the cold compile
+(scripts/bench_compile.py), and numba's threading layers brought their own failures (GNU
+OpenMP kills a forked child that enters a parallel region; the workqueue layer aborts when
+two threads enter it at once). Handing a lane to a waiting thread and back costs about what a
+numba parallel region did (22-37 us against 14-50 us for two lanes of a trivial kernel, at
+load 5 on 2 cores).
 
 * Default: the cores this process may use (``os.sched_getaffinity``), capped by numba's
-  ``NUMBA_NUM_THREADS`` (the threads numba starts).
+  ``NUMBA_NUM_THREADS`` (by default the machine's cores).
 * ``RODPLAN_THREADS=N`` overrides it (1: serial; above ``NUMBA_NUM_THREADS`` capped);
-  :func:`set_threads` does so in a running process. With numba's OpenMP layer
-  ``OMP_NUM_THREADS`` caps it too (libgomp runs no more threads than that).
-* Serial anyway: batches of fewer than ``MIN_PARALLEL_ROWS`` rows (no parallel region is
-  started for them, see :func:`threads`), processes forked from one that used GNU OpenMP (its
-  runtime is not fork-safe: a child entering a parallel region is killed), and numba's
-  ``workqueue`` threading layer (numba's fallback when neither TBB nor OpenMP loads): it is
-  not thread-safe and aborts the process when two threads enter it at once, which OMPL's
-  planner threads and Dask's worker threads can do, as the kernels release the GIL.
-
-numba picks its layer itself (TBB if installed, else OpenMP, else workqueue); rodplan does not
-pin it, so a user's ``NUMBA_THREADING_LAYER`` is honoured.
+  :func:`set_threads` does so in a running process.
+* Serial anyway: batches of fewer than ``MIN_PARALLEL_ROWS`` rows (see :func:`threads`), and a
+  batch that finds the lane threads busy with another caller's batch (OMPL's planner
+  threads, Dask's worker threads): that caller already keeps the cores busy.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 
-# GNU OpenMP's threads spin while they wait (for the next parallel region, and the caller at a
-# region's end): on a loaded machine a batch of a few rows then took ~10 ms on two threads
-# against 0.3-2 ms on one, the spinning thread holding the core the other one waited for
-# (scripts/bench_kernel.py --threads 1,2; about the same as one thread with passive waiting),
-# and an idle spinning thread takes a core from everything else. Passive waiting sleeps
-# instead. libgomp reads this once, when numba loads its OpenMP layer (the first parallel
-# call), so it is set before; a user's own value is kept.
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+import numba as nb
 
-import numba as nb  # noqa: E402
-
-from .errors import InvalidInputError  # noqa: E402
+from .errors import InvalidInputError
 
 #: the environment variable that sets the thread count
 ENV = "RODPLAN_THREADS"
@@ -44,8 +38,6 @@ ENV = "RODPLAN_THREADS"
 #: cheap row (an unstable point screened out, 30-60 us here), far more on a loaded machine;
 #: two lanes of 2 or 3 rows gained nothing at load 3-6 (0.88-0.95x for stable rows)
 MIN_PARALLEL_ROWS = 4
-#: numba threading layers that may be entered by several threads at once
-THREADSAFE_LAYERS = ("tbb", "omp")
 
 _threads: int | None = None  # resolved on first use
 
@@ -71,25 +63,6 @@ def parse(value: str) -> int:
     return min(n, int(nb.config.NUMBA_NUM_THREADS))
 
 
-def _layer_threads(n: int) -> int:
-    """Start numba's threading layer (if not yet) and say how many of n threads it runs: 1 if
-    it is not thread-safe or none loads; with GNU OpenMP at most ``OMP_NUM_THREADS`` (libgomp
-    gives numba's parallel regions no more threads than that)."""
-    try:
-        nb.get_num_threads()  # launches the layer
-        layer = nb.threading_layer()
-    except (ValueError, ImportError, OSError):  # no layer could be loaded
-        return 1
-    if layer not in THREADSAFE_LAYERS:
-        return 1
-    if layer == "omp":
-        try:
-            n = min(n, max(1, int(os.environ.get("OMP_NUM_THREADS", "").split(",")[0])))
-        except ValueError:
-            pass
-    return n
-
-
 def requested() -> int | None:
     """The thread count ``RODPLAN_THREADS`` asks for, None if unset or empty; raises
     InvalidInputError for a bad value (the command line checks it before any work)."""
@@ -101,15 +74,13 @@ def threads(rows: int | None = None) -> int:
     """The thread count the batched kernels get (see the module docstring); for a batch of
     ``rows`` rows, 1 if there are fewer than MIN_PARALLEL_ROWS.
 
-    The kernels run the rows on t = min(threads, rows) threads: lane j of t takes rows j,
-    j + t, j + 2t, ..., so neighbouring rows (the points along one motion, stable and costly
-    together) are spread over the threads; with t = 1 the caller's thread runs them all and no
-    parallel region is started. (The threshold is applied here, not in the compiled kernels:
-    numba's cache of a kernel would not see an edit of this file.)"""
+    :func:`run_rows` runs the rows on t = min(threads, rows) threads: lane j of t takes rows
+    j, j + t, j + 2t, ..., so neighbouring rows (the points along one motion, stable and
+    costly together) are spread over the threads; with t = 1 the caller's thread runs them
+    all."""
     global _threads
     if _threads is None:
-        n = requested() or available()
-        _threads = n if n == 1 else _layer_threads(n)
+        _threads = requested() or available()
     if rows is not None and rows < MIN_PARALLEL_ROWS:
         return 1
     return _threads
@@ -120,18 +91,76 @@ def set_threads(n: int | None) -> None:
     again, resolved at the next use)."""
     global _threads
     _threads = None if n is None else parse(str(n))
-    if _threads is not None and _threads > 1:
-        _threads = _layer_threads(_threads)
+
+
+class _Lane:
+    """A thread that runs one lane of a batch at a time (``start``, then ``wait``)."""
+
+    def __init__(self):
+        self._go = threading.Lock()
+        self._go.acquire()
+        self._done = threading.Lock()
+        self._done.acquire()
+        self._job = None
+        self._error: BaseException | None = None
+        threading.Thread(target=self._loop, name="rodplan-kernel-lane", daemon=True).start()
+
+    def _loop(self) -> None:
+        while True:
+            self._go.acquire()
+            rows, args = self._job
+            self._job = None
+            try:
+                rows(*args)
+            except BaseException as e:  # handed to the caller (wait)
+                self._error = e
+            self._done.release()
+
+    def start(self, rows, args: tuple) -> None:
+        self._job = (rows, args)
+        self._go.release()
+
+    def wait(self) -> BaseException | None:
+        self._done.acquire()
+        error, self._error = self._error, None
+        return error
+
+
+_lanes: list[_Lane] = []  # lanes 1, 2, ... (lane 0 is the caller's thread), made when needed
+_busy = threading.Lock()  # held by the caller whose batch runs on the lanes
+
+
+def run_rows(rows, k: int, *args) -> None:
+    """``rows(lane, step, *args)`` for a batch of k rows: ``rows(0, 1, *args)`` if
+    :func:`threads` gives 1 for it (or another caller's batch holds the lane threads), else
+    ``rows(j, t, *args)`` for j = 0 .. t - 1 on t = min(threads, k) threads at once, lane 0 on
+    the caller's thread; returns when all are done and raises what a lane raised."""
+    t = min(threads(k), k)
+    if t <= 1 or not _busy.acquire(blocking=False):
+        rows(0, 1, *args)
+        return
+    try:
+        while len(_lanes) < t - 1:
+            _lanes.append(_Lane())
+        lanes = _lanes[:t - 1]
+        for j, lane in enumerate(lanes, 1):
+            lane.start(rows, (j, t) + args)
+        try:
+            rows(0, t, *args)
+        finally:
+            errors = [lane.wait() for lane in lanes]
+        for error in errors:
+            if error is not None:
+                raise error
+    finally:
+        _busy.release()
 
 
 def _after_fork_in_child() -> None:
-    global _threads
-    try:
-        layer = nb.threading_layer()
-    except ValueError:  # no parallel layer started in the parent: the child may use one
-        return
-    if layer == "omp":
-        _threads = 1
+    """A forked child has none of the parent's lane threads (and maybe a held lock)."""
+    global _busy
+    _lanes.clear()
+    _busy = threading.Lock()
 
 
 os.register_at_fork(after_in_child=_after_fork_in_child)

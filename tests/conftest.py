@@ -8,8 +8,7 @@ pytest-xdist worker.
 
 import os
 
-# (not OMP_NUM_THREADS: numpy's OpenBLAS reads OPENBLAS_NUM_THREADS first, and libgomp would
-# cap numba's OpenMP threads at it, so tests/test_threads.py could not run two)
+# (not OMP_NUM_THREADS: numpy's OpenBLAS reads OPENBLAS_NUM_THREADS first)
 for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 # pytest-xdist workers (`-n 2`) already use the cores: one kernel thread each (two workers of

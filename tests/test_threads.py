@@ -4,7 +4,7 @@ Every row of a batch is computed alone, so the verdicts, first conjugate points,
 centre lines and FREECONF's answers of a batch must be identical, bit for bit, whether its
 rows run on one thread or on two; the first failing row reported must be the lowest one; two
 threads entering the kernels at once (OMPL's planner threads, Dask's worker threads) and a
-process forked after a parallel region must work.
+process forked after a batch ran on threads must work.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ FAILING = (0.0, 1e300, 1e300, 0.0, 0.0, 0.0)  # moments so large the first step 
 def two_threads():
     """Two kernel threads for the test, then the process's setting again."""
     T.set_threads(2)
-    assert T.threads(1000) == 2  # a thread-safe layer was found, or the test means nothing
+    assert T.threads(1000) == 2
     yield
     T.set_threads(None)
 
@@ -82,7 +82,7 @@ def _assert_bitwise(a: dict, b: dict) -> None:
 @needs_two
 def test_tiny_batches_run_serially(two_threads):
     assert T.threads() == 2
-    assert T.threads(T.MIN_PARALLEL_ROWS - 1) == 1  # no parallel region for them
+    assert T.threads(T.MIN_PARALLEL_ROWS - 1) == 1  # the caller's thread alone
     assert T.threads(T.MIN_PARALLEL_ROWS) == 2
     T.set_threads(1)
     assert T.threads(1000) == 1
@@ -108,31 +108,75 @@ def test_the_lowest_failing_row_is_reported(rod, points, two_threads):
     A[37] = FAILING
     A[120] = np.array(FAILING) * 2.0
     k = len(A)
+    args = (rod._to_unit, rod.length, rod._ci, CHART_TOL, VERDICT_RTOL,
+            verdict_atol(VERDICT_RTOL), SCREEN_RTOL)
+
+    def stability(A):
+        k = len(A)
+        status = np.empty(k, np.int64)
+        T.run_rows(_k.stability_rows, k, A, *args, status, np.empty(k, bool), np.empty(k))
+        return _k.first_fault(status)
+
     for threads in (2, 1):
-        stable, s_first = np.empty(k, bool), np.empty(k)
-        tips, pos = np.empty((k, 4, 4)), np.zeros((k, 9, 3))
-        args = (A, rod._to_unit, rod.length, rod._ci, CHART_TOL, VERDICT_RTOL,
-                verdict_atol(VERDICT_RTOL), SCREEN_RTOL)
-        assert _k.freeconf_shapes(*args, np.linspace(0, 1, 9), stable, s_first, tips, pos,
-                                  threads) == (_k.FAILED, 37)
-        assert _k.stability_batch(*args, stable, s_first, threads) == (_k.FAILED, 37)
-        assert _k.stability_batch(A[38:], *args[1:], stable[38:], s_first[38:],
-                                  threads) == (_k.FAILED, 120 - 38)
+        T.set_threads(threads)
+        status = np.empty(k, np.int64)
+        T.run_rows(_k.shapes_rows, k, A, *args, np.linspace(0, 1, 9), status,
+                   np.empty(k, bool), np.empty(k), np.empty((k, 4, 4)), np.zeros((k, 9, 3)))
+        assert np.flatnonzero(status == _k.FAILED).tolist() == [37, 120]
+        assert _k.first_fault(status) == (_k.FAILED, 37)
+        assert stability(A) == (_k.FAILED, 37)
+        assert stability(A[38:]) == (_k.FAILED, 120 - 38)
         B = A.copy()
         B[[150, 60]] = np.nan
-        assert _k.stability_batch(B, *args[1:], stable, s_first, threads) == (_k.NOT_FINITE, 60)
+        assert stability(B) == (_k.NOT_FINITE, 60)  # before any failed row
     with pytest.raises(IntegrationError, match=r"1e\+300"):
         rod.shapes(A, 9)
+    with pytest.raises(InvalidInputError):
+        rod.stability(B)
     R = np.empty((k, 3, 3))
     st = np.empty(k, np.int64)
-    _k.tip_batch(A * rod._to_unit, rod._ci, 1e-10, 1e-12, R, np.empty((k, 3)), st, 2)
+    T.set_threads(2)
+    T.run_rows(_k.tip_rows, k, A * rod._to_unit, rod._ci, 1e-10, 1e-12, R, np.empty((k, 3)), st)
     assert np.flatnonzero(st == _k.FAILED).tolist() == [37, 120]
+
+
+@needs_two
+def test_lanes_run_on_their_own_threads(two_threads):
+    """run_rows gives lane j of t the rows j, j + t, ... on t different threads (the caller's
+    is lane 0), and hands a lane's exception to the caller; the lanes work on afterwards."""
+    k = 9
+    who = np.zeros(k, np.int64)
+    lanes = {}
+
+    def rows(lane, step, out):
+        lanes[lane] = (step, threading.get_ident())
+        for r in range(lane, len(out), step):
+            out[r] = lane
+
+    T.run_rows(rows, k, who)
+    assert who.tolist() == [0, 1, 0, 1, 0, 1, 0, 1, 0]
+    assert lanes[0] == (2, threading.get_ident()) and lanes[1][0] == 2
+    assert lanes[1][1] != threading.get_ident()
+
+    def failing(lane, step, out):
+        if lane == 1:
+            raise ZeroDivisionError("lane 1")
+        out[lane] = 7
+
+    with pytest.raises(ZeroDivisionError, match="lane 1"):
+        T.run_rows(failing, k, who)
+    assert who[0] == 7  # lane 0 ran to its end
+    T.run_rows(rows, k, who)
+    assert who.tolist() == [0, 1, 0, 1, 0, 1, 0, 1, 0]
+    T.run_rows(rows, 3, who)  # a tiny batch: one lane, the caller's thread
+    assert lanes[0] == (1, threading.get_ident()) and who[:3].tolist() == [0, 0, 0]
 
 
 @needs_two
 def test_two_callers_at_once(rod, points, two_threads):
     """The kernels release the GIL: two threads calling them at once (as OMPL's PRM and Dask's
-    worker threads do) get what one caller gets; an unsafe threading layer would abort."""
+    worker threads do) get what one caller gets (a batch that finds the lane threads busy runs
+    on its caller's thread alone)."""
     want = rod.shapes(points, 17)
     got = [None, None]
 
@@ -150,23 +194,26 @@ def test_two_callers_at_once(rod, points, two_threads):
 
 
 def _child(rod, A, queue):
-    queue.put((T.threads(), numba.threading_layer(), rod.stability(A)[1].tobytes()))
+    s_first = rod.stability(A)[1].tobytes()
+    queue.put((T.threads(), len(T._lanes), s_first))
 
 
 @needs_two
 def test_a_forked_child_works(rod, points, two_threads):
-    """A process forked after a parallel region checks points (GNU OpenMP kills a child that
-    enters a parallel region: rodplan runs such a child's batches serially)."""
-    want = rod.stability(points)[1]  # a parallel region in this process
+    """A process forked after a batch ran on two threads checks points on two threads (it
+    has none of its parent's lane threads: it starts its own; waiting on the parent's would
+    hang)."""
+    want = rod.stability(points)[1]  # lane threads in this process
+    assert len(T._lanes) == 1
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
     child = ctx.Process(target=_child, args=(rod, points, queue))
     child.start()
     child.join(300)
     assert child.exitcode == 0
-    threads, layer, s_first = queue.get(timeout=10)
+    threads, lanes, s_first = queue.get(timeout=10)
     assert s_first == want.tobytes()
-    assert threads == (1 if layer == "omp" else 2)
+    assert (threads, lanes) == (2, 1)
 
 
 def test_bad_thread_counts():

@@ -19,7 +19,7 @@ import fcl
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..threads import threads
+from ..threads import run_rows
 from . import geometry as _g
 from .meshes import inside_closed_mesh
 from .obstacles import Obstacle, obstacles_from_spec
@@ -206,8 +206,8 @@ class RodCollision:
         ds = self._ds(n)
         if self._self.name == "numba":  # the fast path: both tests in one kernel call
             out = np.empty(len(P), dtype=np.bool_)
-            _g.fold_or_self_batch(P, self.skip_gap(n), 2.0 * self.r_eff, ds / self.radius, out,
-                                  threads(len(P)))
+            run_rows(_g.fold_or_self_rows, len(P), P, self.skip_gap(n), 2.0 * self.r_eff,
+                     ds / self.radius, out)
             return out
         fold = np.array([_g.max_turning(p)[0] > ds / self.radius for p in P], dtype=bool)
         hit = self._self.batch(P, self.skip_gap(n), 2.0 * self.r_eff)

@@ -17,7 +17,6 @@ import numba as nb
 import numpy as np
 
 _jit = nb.njit(cache=True, nogil=True)
-_jit_rows = nb.njit(cache=True, nogil=True, parallel=True)  # a batch's rows on threads
 
 BLOCK = 8
 
@@ -173,24 +172,13 @@ def self_collision_batch(P, gap, thr, out):
 
 
 @_jit
-def _fold_or_self_rows(lane, step, P, gap, thr, fold_lim, out):
-    """Rows lane, lane + step, ... of fold_or_self_batch."""
+def fold_or_self_rows(lane, step, P, gap, thr, fold_lim, out):
+    """out[k] = centre line P[k] folds (a turning angle > fold_lim between consecutive
+    segments, see max_turning) or collides with itself (self_collision), for rows k = lane,
+    lane + step, ...: FREECONF's self-collision test of a batch in one call (its rows on
+    threads as the rod's batches: rodplan.threads.run_rows)."""
     for k in range(lane, P.shape[0], step):
         out[k] = max_turning(P[k])[0] > fold_lim or self_collision(P[k], gap, thr)[0]
-
-
-@_jit_rows
-def fold_or_self_batch(P, gap, thr, fold_lim, out, threads=1):
-    """out[k] = centre line P[k] folds (a turning angle > fold_lim between consecutive
-    segments, see max_turning) or collides with itself (self_collision): FREECONF's
-    self-collision test of a batch in one call, its rows on ``threads`` threads (as the rod's
-    batches, rodplan/mechanics/_kernel.py)."""
-    t = min(threads, P.shape[0])
-    if t <= 1:
-        _fold_or_self_rows(0, 1, P, gap, thr, fold_lim, out)
-    else:
-        for lane in nb.prange(t):
-            _fold_or_self_rows(lane, t, P, gap, thr, fold_lim, out)
 
 
 @_jit

@@ -150,8 +150,8 @@ I_MU, I_M, I_J, I_R, I_P = 0, 6, 42, 78, 87
 
 # Status codes, the kernel's one encoding (integrate, the verdicts and batches here, and the
 # planar kernel): UNSTABLE also for a point outside the chart (not integrated); NOT_FINITE for
-# a non-finite input. The batches over many points return (status, row): STABLE and -1 if
-# every row was decided, else FAILED or NOT_FINITE and the first row at fault.
+# a non-finite input. A batch over many points is summed up as (status, row): STABLE and -1 if
+# every row was decided, else FAILED or NOT_FINITE and the first row at fault (first_fault).
 STABLE = 0
 UNSTABLE = 1
 FAILED = 2
@@ -226,11 +226,18 @@ _P = np.array(
 # reassoc: with reassociation LLVM may vectorise a floating-point sum differently for two
 # specialisations of one function (array layouts), so results would depend on which ran first.
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
-# the batched entry points: their rows on t = min(threads, rows) threads (rodplan/threads.py).
-# Each row is computed alone with its own scratch by a serial function of rows ``lane,
-# lane + t, ...``, which the entry point calls once (t = 1: no parallel region is started) or
-# from a prange over the t lanes, so a row gives the same bits on any number of threads.
-_jit_rows = nb.njit(cache=True, nogil=True, parallel=True, fastmath={"contract", "nsz", "arcp"})
+# The batched entry points, ``*_rows(lane, step, ...)``, compute rows lane, lane + step, ... of
+# a batch, each row alone with its own scratch, so a row gives the same bits however the rows
+# are shared out: rodplan.threads.run_rows calls one with (0, 1), or with (j, t) on each of t
+# threads (they release the GIL). Not numba's parallel=True: each compiled function links and
+# optimises the code of all its callees anew, and a parallel function is two (itself and its
+# gufunc), on top of the serial path it needs for one thread, so the integrator was compiled
+# about twice as often (scripts/bench_compile.py).
+# Their integer arguments to integrate and two_pass are passed as _int(...): numba compiles a
+# function anew for each distinct constant passed to it (typed Literal[int]), and each
+# compilation of integrate took ~20 s of CPU; as int64 values all callers (and Python's) share
+# one.
+_int = np.int64
 
 
 @_jit
@@ -1407,7 +1414,7 @@ def chart_nu2_batch(U, ci, out):
 @_jit
 def two_pass(a, ci, rtol, atol, screen_rtol, opts, t_out, out_lo, out_hi, y_end, y_out, info):
     """Theorem 7 for one unit-rod chart point, in two passes; returns STABLE, UNSTABLE, FAILED.
-    The one place of this policy (verdict, shape_batch, tip_jacobian_batch).
+    The one place of this policy (verdict, shapes_rows, tip_jacobian_rows).
 
     Pass 1 (skipped if ``screen_rtol <= 0``) screens at the loose ``screen_rtol`` (atol
     ``screen_rtol * VERDICT_ATOL_RATIO``) without the pose: a sign change of det J proves a
@@ -1422,11 +1429,12 @@ def two_pass(a, ci, rtol, atol, screen_rtol, opts, t_out, out_lo, out_hi, y_end,
         t_none = np.empty(0)
         y_none = np.empty((0, 1))
         st = integrate(a, ci, screen_rtol, screen_rtol * VERDICT_ATOL_RATIO,
-                       OPT_VERDICT | OPT_SCREEN_ONLY, t_none, 0, 1, y_end, y_none, info, no_conj)
+                       _int(OPT_VERDICT | OPT_SCREEN_ONLY), t_none, _int(0), _int(1), y_end,
+                       y_none, info, no_conj)
     if st == UNSTABLE:
         return UNSTABLE
-    return integrate(a, ci, rtol, atol, opts | OPT_VERDICT, t_out, out_lo, out_hi, y_end, y_out,
-                     info, no_conj)
+    return integrate(a, ci, rtol, atol, _int(opts | OPT_VERDICT), t_out, _int(out_lo),
+                     _int(out_hi), y_end, y_out, info, no_conj)
 
 
 @_jit
@@ -1435,32 +1443,18 @@ def verdict(a, ci, rtol, atol, screen_rtol, info):
     y_end = np.empty(NY)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
-    return two_pass(a, ci, rtol, atol, screen_rtol, 0, t_out, 0, 1, y_end, y_out, info)
+    return two_pass(a, ci, rtol, atol, screen_rtol, _int(0), t_out, _int(0), _int(1), y_end,
+                    y_out, info)
 
 
 @_jit
-def _verdict_rows(lane, step, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first):
-    """Rows lane, lane + step, ... of verdict_batch."""
-    for k in range(lane, A.shape[0], step):
-        if chart_nu2(A[k], ci) <= chart_tol * chart_tol:
-            out[k] = UNSTABLE
-            t_first[k] = 0.0
-            continue
-        info = np.zeros(4)
-        out[k] = verdict(A[k], ci, rtol, atol, screen_rtol, info)
-        t_first[k] = info[0]
-
-
-@_jit_rows
-def verdict_batch(A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first, threads=1):
-    """Theorem 7 verdict for each row of A (k, 6): out[k] STABLE, UNSTABLE (also outside the
-    chart, nu <= chart_tol, not integrated; t_first 0) or FAILED. On ``threads`` threads."""
-    t = min(threads, A.shape[0])
-    if t <= 1:
-        _verdict_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
-    else:
-        for lane in nb.prange(t):
-            _verdict_rows(lane, t, A, ci, chart_tol, rtol, atol, screen_rtol, out, t_first)
+def _unit_row(a, scale, u):
+    """u = a * scale (a physical chart point to the unit rod's); False if a is not finite."""
+    for i in range(6):
+        if not np.isfinite(a[i]):
+            return False
+        u[i] = a[i] * scale[i]
+    return True
 
 
 @_jit
@@ -1470,10 +1464,8 @@ def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
     Returns STABLE, UNSTABLE (also outside the chart), FAILED or NOT_FINITE.
     """
     u = np.empty(6)
-    for i in range(6):
-        if not np.isfinite(a_phys[i]):
-            return NOT_FINITE
-        u[i] = a_phys[i] * scale[i]
+    if not _unit_row(a_phys, scale, u):
+        return NOT_FINITE
     if chart_nu2(u, ci) <= chart_tol * chart_tol:
         return UNSTABLE
     info = np.zeros(4)
@@ -1481,8 +1473,47 @@ def is_stable_one(a_phys, ci, scale, chart_tol, rtol, atol, screen_rtol):
 
 
 @_jit
-def _tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
-    """Rows lane, lane + step, ... of tip_batch."""
+def first_fault(status):
+    """(status, row) of a batch from its rows' status codes (the batches' encoding, above):
+    (NOT_FINITE, the lowest such row) if a row is not finite, else (FAILED, the lowest such
+    row) if an integration failed, else (STABLE, -1)."""
+    for code in (NOT_FINITE, FAILED):
+        for k in range(status.shape[0]):
+            if status[k] == code:
+                return code, k
+    return STABLE, -1
+
+
+@_jit
+def stability_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, status,
+                   stable, s_first):
+    """Rod.stability for rows lane, lane + step, ... of the physical chart points A (k, 6):
+    unit scaling (a * scale), the chart test and the verdict. status[k]: STABLE, UNSTABLE
+    (also outside the chart, not integrated), FAILED or NOT_FINITE (see first_fault);
+    stable[k]; s_first[k]: the first conjugate point's arclength (upper bound of its step),
+    inf if stable, 0 outside the chart."""
+    u = np.empty(6)
+    for k in range(lane, A.shape[0], step):
+        stable[k] = False
+        if not _unit_row(A[k], scale, u):
+            status[k] = NOT_FINITE
+            continue
+        t_first = 0.0
+        if chart_nu2(u, ci) <= chart_tol * chart_tol:
+            st = UNSTABLE
+        else:
+            info = np.zeros(4)
+            st = verdict(u, ci, rtol, atol, screen_rtol, info)
+            t_first = info[0]
+        status[k] = st
+        stable[k] = st == STABLE
+        s_first[k] = np.inf if st == STABLE else t_first * length
+
+
+@_jit
+def tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
+    """Tip pose q(1) for rows lane, lane + step, ... of the unit-rod points A (k, 6) (status
+    FAILED if the integration failed)."""
     no_conj = np.empty(0)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
@@ -1490,7 +1521,8 @@ def _tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
         y_end = np.empty(NY)
         info = np.zeros(4)
         st = integrate(
-            A[k], ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info, no_conj
+            A[k], ci, rtol, atol, _int(OPT_POSE), t_out, _int(0), _int(1), y_end, y_out, info,
+            no_conj
         )
         status[k] = st
         for i in range(3):
@@ -1499,70 +1531,53 @@ def _tip_rows(lane, step, A, ci, rtol, atol, out_R, out_p, status):
             out_p[k, i] = y_end[87 + i]
 
 
-@_jit_rows
-def tip_batch(A, ci, rtol, atol, out_R, out_p, status, threads=1):
-    """Tip pose q(1) for each row of A (status FAILED if the integration failed); on
-    ``threads`` threads."""
-    t = min(threads, A.shape[0])
-    if t <= 1:
-        _tip_rows(0, 1, A, ci, rtol, atol, out_R, out_p, status)
-    else:
-        for lane in nb.prange(t):
-            _tip_rows(lane, t, A, ci, rtol, atol, out_R, out_p, status)
-
-
 @_jit
-def _shape_rows(lane, step, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first,
-                tips, positions):
-    """Rows lane, lane + step, ... of shape_batch."""
+def shapes_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes,
+                status, stable, s_first, tips, positions):
+    """Rod.shapes (FREECONF's pass) for rows lane, lane + step, ... of the physical chart points
+    A (k, 6): unit scaling (a * scale), the chart test, the verdict, the tip pose and the centre
+    line at t_nodes, scaled back by ``length``.
+
+    The screening pass (no pose) settles most unstable points; the others are integrated with
+    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
+    alone decides (the same verdicts; faster where most points are stable, as along a motion
+    between valid states). status[k], stable[k], s_first[k] as in stability_rows; tips[k]:
+    (4, 4), the identity unless stable; positions[k]: (len(t_nodes), 3), written only if
+    stable.
+    """
     m = t_nodes.shape[0]
+    u = np.empty(6)
     for k in range(lane, A.shape[0], step):
         for i in range(4):
             for j in range(4):
                 tips[k, i, j] = 0.0
         tips[k, 3, 3] = 1.0
-        if chart_nu2(A[k], ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
+        stable[k] = False
+        if not _unit_row(A[k], scale, u):
+            status[k] = NOT_FINITE
+            continue
+        if chart_nu2(u, ci) <= chart_tol * chart_tol:  # outside the chart: not integrated
             status[k] = UNSTABLE
-            t_first[k] = 0.0
+            s_first[k] = 0.0 * length
             continue
         y_end = np.empty(NY)
         info = np.zeros(4)
         buf = np.empty((m, 3))
-        st = two_pass(A[k], ci, rtol, atol, screen_rtol, OPT_POSE, t_nodes, I_P, I_P + 3,
-                      y_end, buf, info)
+        st = two_pass(u, ci, rtol, atol, screen_rtol, _int(OPT_POSE), t_nodes, _int(I_P),
+                      _int(I_P + 3), y_end, buf, info)
         status[k] = st
-        t_first[k] = info[0]
         if st == STABLE:
+            stable[k] = True
+            s_first[k] = np.inf
             for i in range(3):
                 for j in range(3):
                     tips[k, i, j] = y_end[I_R + 3 * i + j]
-                tips[k, i, 3] = y_end[I_P + i]
+                tips[k, i, 3] = y_end[I_P + i] * length
             for i in range(m):
                 for j in range(3):
-                    positions[k, i, j] = buf[i, j]
-
-
-@_jit_rows
-def shape_batch(A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
-                positions, threads=1):
-    """Verdict, tip pose and centre line at t_nodes for each row of A (FREECONF's pass), on
-    ``threads`` threads.
-
-    The screening pass (no pose) settles most unstable points; the others are integrated with
-    the pose and the full count. ``screen_rtol <= 0`` skips the screening pass: the full count
-    alone decides (the same verdicts; faster where most points are stable, as along a motion
-    between valid states). status[k]: STABLE, UNSTABLE or FAILED; t_first[k]: first
-    conjugate point (upper bound of its step) if unstable. tips[k]: (4, 4).
-    positions[k]: (len(t_nodes), 3). Tips and positions are filled only if stable.
-    """
-    t = min(threads, A.shape[0])
-    if t <= 1:
-        _shape_rows(0, 1, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first,
-                    tips, positions)
-    else:
-        for lane in nb.prange(t):
-            _shape_rows(lane, t, A, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status,
-                        t_first, tips, positions)
+                    positions[k, i, j] = buf[i, j] * length
+        else:
+            s_first[k] = info[0] * length
 
 
 @_jit
@@ -1577,9 +1592,17 @@ def jacobian_to_physical(y, length, out):
 
 
 @_jit
-def _tip_jacobian_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
-                       verdict, tips, jac, status):
-    """Rows lane, lane + step, ... of tip_jacobian_batch."""
+def tip_jacobian_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
+                      verdict, tips, jac, status):
+    """Tip pose q(L) and J(1) for rows lane, lane + step, ... of the physical chart points A
+    (k, 6) in one pass (Newton, continuation), with the verdict (``two_pass``, screened at
+    ``screen_rtol``) or (``verdict`` False) without it: unit scaling (a * scale), the chart
+    test, the integration, and the tips and J scaled back.
+
+    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
+    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
+    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
+    """
     no_conj = np.empty(0)
     t_out = np.empty(0)
     y_out = np.empty((0, 1))
@@ -1599,11 +1622,11 @@ def _tip_jacobian_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, 
         y_end = np.empty(NY)
         info = np.zeros(4)
         if verdict:
-            st = two_pass(u, ci, rtol, atol, screen_rtol, OPT_POSE, t_out, 0, 1, y_end, y_out,
-                          info)
+            st = two_pass(u, ci, rtol, atol, screen_rtol, _int(OPT_POSE), t_out, _int(0), _int(1),
+                          y_end, y_out, info)
         else:
-            st = integrate(u, ci, rtol, atol, OPT_POSE, t_out, 0, 1, y_end, y_out, info,
-                           no_conj)
+            st = integrate(u, ci, rtol, atol, _int(OPT_POSE), t_out, _int(0), _int(1), y_end,
+                           y_out, info, no_conj)
         status[k] = st
         if st == STABLE:
             for i in range(3):
@@ -1613,86 +1636,3 @@ def _tip_jacobian_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, 
                 tips[k, 3, i] = 0.0
             tips[k, 3, 3] = 1.0
             jacobian_to_physical(y_end, length, jac[k])
-
-
-@_jit_rows
-def tip_jacobian_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, verdict, tips,
-                       jac, status, threads=1):
-    """Tip pose q(L) and J(1) for each row of the physical chart points A (k, 6) in one pass
-    (Newton, continuation), with the verdict (``two_pass``, screened at ``screen_rtol``) or
-    (``verdict`` False) without it: unit scaling (a * scale), the chart test, the integration,
-    and the tips and J scaled back. On ``threads`` threads.
-
-    status[k] as in integrate (UNSTABLE outside the chart, not integrated; without the
-    verdict STABLE means integrated); tips[k] (4, 4) (the rotation block as integrated) and
-    jac[k] (6, 6) are filled where STABLE, NaN elsewhere.
-    """
-    t = min(threads, A.shape[0])
-    if t <= 1:
-        _tip_jacobian_rows(0, 1, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
-                           verdict, tips, jac, status)
-    else:
-        for lane in nb.prange(t):
-            _tip_jacobian_rows(lane, t, A, scale, length, ci, chart_tol, rtol, atol,
-                               screen_rtol, verdict, tips, jac, status)
-
-
-@_jit
-def freeconf_shapes(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, stable,
-                    s_first, tips, positions, threads=1):
-    """Rod.shapes in one call for physical chart points A (k, 6): unit scaling (a * scale),
-    the chart test, the verdict, tips and centre lines (scaled back by ``length``); the rows on
-    ``threads`` threads (shape_batch).
-
-    stable (k,) bool; s_first (k,): first conjugate point's arclength (upper bound of its
-    step), inf if stable, 0 outside the chart. Returns (STABLE, -1), or (NOT_FINITE, row) for
-    the first row that is not finite, or (FAILED, row) for the first whose integration failed.
-    """
-    k = A.shape[0]
-    U = np.empty((k, 6))
-    for r in range(k):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                return NOT_FINITE, r
-            U[r, i] = A[r, i] * scale[i]
-    status = np.empty(k, np.int64)
-    t_first = np.empty(k)
-    shape_batch(U, ci, chart_tol, rtol, atol, screen_rtol, t_nodes, status, t_first, tips,
-                positions, threads)
-    for r in range(k):
-        if status[r] == FAILED:
-            return FAILED, r
-        stable[r] = status[r] == STABLE
-        if stable[r]:
-            s_first[r] = np.inf
-            for i in range(3):
-                tips[r, i, 3] *= length
-            for j in range(positions.shape[1]):
-                for i in range(3):
-                    positions[r, j, i] *= length
-        else:
-            s_first[r] = t_first[r] * length  # 0 outside the chart (shape_batch)
-    return STABLE, -1
-
-
-@_jit
-def stability_batch(A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, stable, s_first,
-                    threads=1):
-    """Rod.stability in one call for physical chart points A (k, 6); returns as
-    freeconf_shapes."""
-    k = A.shape[0]
-    U = np.empty((k, 6))
-    for r in range(k):
-        for i in range(6):
-            if not np.isfinite(A[r, i]):
-                return NOT_FINITE, r
-            U[r, i] = A[r, i] * scale[i]
-    out = np.empty(k, np.int64)
-    t_first = np.empty(k)
-    verdict_batch(U, ci, chart_tol, rtol, atol, screen_rtol, out, t_first, threads)
-    for r in range(k):
-        if out[r] == FAILED:
-            return FAILED, r
-        stable[r] = out[r] == STABLE
-        s_first[r] = np.inf if stable[r] else t_first[r] * length
-    return STABLE, -1

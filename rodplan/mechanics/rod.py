@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import IntegrationError, InvalidInputError
-from ..threads import threads
+from ..threads import run_rows
 from ..tolerances import (
     ACCURATE_ATOL,
     ACCURATE_RTOL,
@@ -180,16 +180,18 @@ class Rod:
         A = points_fast(A)
         rtol = checks.rtol(rtol, "`rtol`")
         k = len(A)
+        status = np.empty(k, np.int64)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
-        st, row = _k.stability_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                                     verdict_atol(rtol), SCREEN_RTOL, stable, s_first,
-                                     threads(k))
-        self._raise_for(A, st, row)
+        run_rows(_k.stability_rows, k, A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                 verdict_atol(rtol), SCREEN_RTOL, status, stable, s_first)
+        self._raise_for(A, status)
         return stable, s_first
 
-    def _raise_for(self, A: np.ndarray, st: int, row: int) -> None:
-        """Raise for a batch's (status, row) (module _kernel) that is not (STABLE, -1)."""
+    def _raise_for(self, A: np.ndarray, status: np.ndarray) -> None:
+        """Raise for a batch's first row at fault (NOT_FINITE or FAILED, _kernel.first_fault),
+        if any."""
+        st, row = _k.first_fault(status)
         if st == _k.NOT_FINITE:
             as_chart_points(A)  # raises, naming the non-finite entry
         if st == _k.FAILED:
@@ -224,7 +226,7 @@ class Rod:
         R = np.empty((k, 3, 3))
         p = np.empty((k, 3))
         st = np.empty(k, np.int64)
-        _k.tip_batch(U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st, threads(k))
+        run_rows(_k.tip_rows, k, U, self._ci, ACCURATE_RTOL, ACCURATE_ATOL, R, p, st)
         if np.any(st == _k.FAILED):
             i = int(np.argmax(st == _k.FAILED))
             raise IntegrationError(f"integration failed for a = {A[i].tolist()}")
@@ -326,8 +328,8 @@ class Rod:
         T = np.empty((k, 4, 4))
         J = np.empty((k, 6, 6))
         st = np.empty(k, np.int64)
-        _k.tip_jacobian_batch(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                              pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st, threads(k))
+        run_rows(_k.tip_jacobian_rows, k, A, self._to_unit, self.length, self._ci, CHART_TOL,
+                 rtol, pose_atol(rtol), SCREEN_RTOL, verdict, T, J, st)
         ok = st == _k.STABLE
         if verdict:
             if np.any(st == _k.FAILED):
@@ -421,14 +423,15 @@ class Rod:
         if t_nodes is None:
             t_nodes = self._nodes.setdefault(n, np.linspace(0.0, 1.0, n))
         k = len(A)
+        status = np.empty(k, np.int64)
         stable = np.empty(k, dtype=bool)
         s_first = np.empty(k)
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
-        st, row = _k.freeconf_shapes(A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                                     verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes,
-                                     stable, s_first, tips, pos, threads(k))
-        self._raise_for(A, st, row)
+        run_rows(_k.shapes_rows, k, A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
+                 verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, status, stable,
+                 s_first, tips, pos)
+        self._raise_for(A, status)
         return stable, s_first, tips, pos
 
 
