@@ -97,6 +97,8 @@ def _child(profile: bool) -> dict:
         mods.update(np=np, rodplan=rodplan, RodCollision=RodCollision, FreeConf=FreeConf)
 
     stage("import", do_import)
+    if times is not None:
+        out["import_compiled"] = sorted(times.own)  # compiled eagerly at import
     np = mods["np"]
     rod = mods["rodplan"].Rod((1.0, 0.7, 1.6), 0.02, 1.0)
     rng = np.random.default_rng(3)
@@ -173,6 +175,8 @@ def _print(label: str, cold: dict, warm: dict, profile: bool) -> None:
         print("  compile CPU time per function (cold; own seconds, compiles):")
         for name, (sec, n) in top[:25]:
             print(f"    {sec:8.2f} s  {n:2d}x  {name}")
+        print("  compiled during the import (cold):",
+              ", ".join(cold["import_compiled"]) or "nothing")
         if warm.get("compiled"):
             print("  compiled although the cache was warm:",
                   ", ".join(f"{k} ({v[0]:.2f} s)" for k, v in warm["compiled"].items()))

@@ -231,3 +231,18 @@ def test_bad_thread_count_on_the_command_line():
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
         "rodplan: RODPLAN_THREADS must be a positive integer (1 = serial), got 'many'"]
+
+
+def test_no_kernel_is_numba_parallel():
+    """The rows run on rodplan's lane threads; a numba ``parallel=True`` kernel would compile
+    its callees (the integrator) again, for its gufunc and itself (scripts/bench_compile.py:
+    the cold compile took about twice as long)."""
+    from numba.core.registry import CPUDispatcher
+
+    from rodplan.collision import geometry
+    from rodplan.mechanics import planar_kernel
+
+    kernels = [f for m in (_k, geometry, planar_kernel) for f in vars(m).values()
+               if isinstance(f, CPUDispatcher)]
+    assert len(kernels) > 40
+    assert [f.__name__ for f in kernels if f.targetoptions.get("parallel")] == []
