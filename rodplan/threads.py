@@ -7,12 +7,14 @@ scratch, so a batch gives the same bits on any number of threads. Each is a seri
 function of the rows ``lane, lane + step, ...`` that releases the GIL; :func:`run_rows` calls
 it once (one thread) or on t threads at once, lane j of t on thread j (the caller's thread
 is lane 0). These are Python threads, not numba's ``parallel=True``: a parallel kernel
-compiles its callees (the integrator) twice more, which doubled the cold compile
-(scripts/bench_compile.py), and numba's threading layers brought their own failures (GNU
-OpenMP kills a forked child that enters a parallel region; the workqueue layer aborts when
-two threads enter it at once). Handing a lane to a waiting thread and back costs about what a
-numba parallel region did (22-37 us against 14-50 us for two lanes of a trivial kernel, at
-load 5 on 2 cores).
+compiled its rows function three times (the serial path, and two argument types for its
+gufunc), then its gufunc and itself, each linking and optimising the integrator anew, which
+about doubled the kernels' cold compile (scripts/bench_compile.py: 223 s of CPU against 120 s
+with the same kernels on these threads, in two runs at load 5-6); and numba's threading
+layers brought their own failures (GNU OpenMP kills a forked child that enters a parallel
+region; the workqueue layer aborts when two threads enter it at once). Handing a lane to a
+waiting thread and back costs about what a numba parallel region did (22-37 us against
+14-50 us for two lanes of a trivial kernel, at load 5 on 2 cores).
 
 * Default: the cores this process may use (``os.sched_getaffinity``), capped by numba's
   ``NUMBA_NUM_THREADS`` (by default the machine's cores).

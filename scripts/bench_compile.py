@@ -150,10 +150,11 @@ def _run_plan(python: str, tree: Path, cache: Path, threads: int | None, config:
     r = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - w0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if r.returncode != 0:
-        sys.exit(f"bench_compile: {' '.join(cmd)} in {tree} failed:\n{r.stderr[-3000:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return {"cpu_s": cpu, "wall_s": wall, "stderr": r.stderr.strip().splitlines()[:1]}
+    # a plan may fail (exit status 1: no path within the time limit) and still be timed
+    lines = r.stderr.strip().splitlines()
+    return {"cpu_s": cpu, "wall_s": wall, "exit": r.returncode,
+            "stderr": [ln for ln in lines if "compiling" in ln or "planning:" in ln]}
 
 
 def _load() -> str:
@@ -223,9 +224,10 @@ def main(argv=None) -> int:
                 results[label] = dict(zip(("cold", "warm"), runs, strict=True))
                 r = results[label]
                 print(f"{label}: rodplan plan {args.plan}: cold {r['cold']['cpu_s']:.1f} s CPU, "
-                      f"{r['cold']['wall_s']:.1f} s wall ({r['cold']['stderr']}); warm "
-                      f"{r['warm']['cpu_s']:.2f} s CPU, {r['warm']['wall_s']:.2f} s wall; "
-                      f"{_load()}", flush=True)
+                      f"{r['cold']['wall_s']:.1f} s wall, exit {r['cold']['exit']} "
+                      f"{r['cold']['stderr']}; warm {r['warm']['cpu_s']:.2f} s CPU, "
+                      f"{r['warm']['wall_s']:.2f} s wall, exit {r['warm']['exit']} "
+                      f"{r['warm']['stderr']}; {_load()}", flush=True)
                 continue
             cold = _run(python, tree, cache, args.threads, args.profile)
             print(f"{label}: cold done, {_load()}", flush=True)

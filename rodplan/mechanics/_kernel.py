@@ -230,13 +230,12 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "nsz", "arcp"})
 # a batch, each row alone with its own scratch, so a row gives the same bits however the rows
 # are shared out: rodplan.threads.run_rows calls one with (0, 1), or with (j, t) on each of t
 # threads (they release the GIL). Not numba's parallel=True: each compiled function links and
-# optimises the code of all its callees anew, and a parallel function is two (itself and its
-# gufunc), on top of the serial path it needs for one thread, so the integrator was compiled
-# about twice as often (scripts/bench_compile.py).
+# optimises the code of all its callees anew, and a parallel entry point compiled its rows
+# function three times (the serial path and two argument types in its gufunc), then its gufunc
+# and itself, which about doubled the cold compile (scripts/bench_compile.py).
 # Their integer arguments to integrate and two_pass are passed as _int(...): numba compiles a
-# function anew for each distinct constant passed to it (typed Literal[int]), and each
-# compilation of integrate took ~20 s of CPU; as int64 values all callers (and Python's) share
-# one.
+# function anew for each distinct constant passed to it (typed Literal[int]); integrate was
+# compiled three times (about 11 s of CPU each); as int64 values all callers share one.
 _int = np.int64
 
 
