@@ -91,5 +91,5 @@ def announce_compiling(quiet: bool) -> None:
     from ..jit import cache_is_cold
 
     if cache_is_cold():
-        say("compiling the numba kernels for this machine (once, 2 to 3 minutes; cached "
+        say("compiling the numba kernels for this machine (once, about a minute; cached "
             "afterwards)")
