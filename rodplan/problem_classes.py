@@ -326,11 +326,47 @@ def summarize(rows: list[dict], time_limit: float) -> list[dict]:
     return out
 
 
+#: issue 13's goals for the table: the three planners each at least GOAL_SUCCESS on every
+#: class, the default planner at least DEFAULT_SUCCESS, none more than SLOW_FACTOR times
+#: slower (median time) than the best of them on a class
+GOAL_PLANNERS = ("PRM", "LazyPRM", "RRTConnect")
+GOAL_SUCCESS, DEFAULT_SUCCESS, SLOW_FACTOR = 0.95, 0.99, 20.0
+
+
+def shortfalls(summary: list[dict], default: str = "PRM") -> list[str]:
+    """The goal lines of a summary: per planner of GOAL_PLANNERS its runs and overall success,
+    then each (class, planner) below its goal and each more than SLOW_FACTOR times slower than
+    the best of GOAL_PLANNERS on that class (median times; an unsolved run counts the limit)."""
+    by = {(s["class"], s["planner"]): s for s in summary}
+    present = [p for p in GOAL_PLANNERS if any(k[1] == p for k in by)]
+    out = []
+    for p in present:
+        ss = [s for s in summary if s["planner"] == p]
+        runs = sum(s["runs"] for s in ss)
+        ok = sum(s["success"] * s["runs"] for s in ss)
+        out.append(f"{p}: {ok:.0f} of {runs} runs solved ({100 * ok / runs:.1f} %) over "
+                   f"{len(ss)} classes")
+    for c in sorted({k[0] for k in by}):
+        cs = {p: by[(c, p)] for p in present if (c, p) in by}
+        if not cs:
+            continue
+        best = min(s["median_s"] for s in cs.values())
+        for p, s in cs.items():
+            goal = DEFAULT_SUCCESS if p == default else GOAL_SUCCESS
+            if s["success"] < goal:
+                out.append(f"{c} {p}: {100 * s['success']:.0f} % of {s['runs']} "
+                           f"(goal {100 * goal:.0f} %)")
+            if best > 0 and s["median_s"] > SLOW_FACTOR * best:
+                out.append(f"{c} {p}: median {s['median_s']:.2f} s, "
+                           f"{s['median_s'] / best:.0f}x the best ({best:.2f} s)")
+    return out
+
+
 def table(summary: list[dict]) -> str:
     """A markdown table: one row per class; per planner success, median time and median state
     checks (thousands) of the solved runs."""
     planners = list(dict.fromkeys(s["planner"] for s in summary))
-    classes = list(dict.fromkeys(s["class"] for s in summary))
+    classes = sorted(dict.fromkeys(s["class"] for s in summary))
     by = {(s["class"], s["planner"]): s for s in summary}
     lines = ["| class | runs | " + " | ".join(planners) + " |",
              "|---|---|" + "---|" * len(planners)]

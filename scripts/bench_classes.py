@@ -176,11 +176,14 @@ def table(args) -> int:
     rows = []
     for r in read_rows(args.table):
         rows.append(dict(r, solved=r["solved"] == "True", time_s=float(r["time_s"])))
-    print(pc.table(pc.summarize(rows, args.time)))
+    summary = pc.summarize(rows, args.time)
+    print(pc.table(summary))
     errors = [r for r in rows if r.get("error")]
     clocks = sorted({r.get("clock", "wall") for r in rows})
     print(f"\n{len(rows)} runs, {args.time:g} s limit on the {'/'.join(clocks)} clock"
           + (f"; {len(errors)} raised an error (counted unsolved)" if errors else ""))
+    if args.goals:
+        print("\n" + "\n".join(f"- {line}" for line in pc.shortfalls(summary)))
     return 0
 
 
@@ -198,6 +201,9 @@ def main(argv=None) -> int:
     ap.add_argument("--csv", default="classes.csv")
     ap.add_argument("--metric", default="stable", choices=("stable", "chart"))
     ap.add_argument("--no-query-bias", action="store_true")
+    ap.add_argument("--goals", action="store_true",
+                    help="with --table: each planner's overall success, then every class "
+                         "below issue 13's goals (95 %%, PRM 99 %%, 20x the best)")
     ap.add_argument("--table", metavar="CSV", help="print the table of a CSV and exit")
     args = ap.parse_args(argv)
     if args.table:

@@ -132,3 +132,23 @@ def test_write_class_skips_a_missing_number_and_keeps_files(tmp_path, monkeypatc
     monkeypatch.setattr(pc, "make_problem", lambda *a: (_ for _ in ()).throw(RuntimeError()))
     with pytest.raises(RuntimeError, match="0 problems found"):
         pc.write_class(NAME, 5, 2, str(tmp_path))
+
+
+def test_shortfalls_names_every_class_below_the_goals():
+    """The goal lines of a made-up summary, counted by hand: PRM 19 of 20 is below its 99 %,
+    LazyPRM 19 of 20 meets 95 %, RRTConnect at 2.5 s is 25x PRM's 0.1 s."""
+    from rodplan.problem_classes import shortfalls, summarize
+
+    rows = []
+    for k in range(20):
+        rows.append({"class": "c", "problem": f"p{k:02d}", "planner": "PRM",
+                     "solved": k != 3, "time_s": 0.1, "checks": 100})
+        rows.append({"class": "c", "problem": f"p{k:02d}", "planner": "LazyPRM",
+                     "solved": k != 5, "time_s": 0.2, "checks": 100})
+        rows.append({"class": "c", "problem": f"p{k:02d}", "planner": "RRTConnect",
+                     "solved": True, "time_s": 2.5, "checks": 100})
+    lines = shortfalls(summarize(rows, 10.0))
+    assert lines[0] == "PRM: 19 of 20 runs solved (95.0 %) over 1 classes"
+    assert lines[1] == "LazyPRM: 19 of 20 runs solved (95.0 %) over 1 classes"
+    assert lines[3:] == ["c PRM: 95 % of 20 (goal 99 %)",
+                         "c RRTConnect: median 2.50 s, 25x the best (0.10 s)"]
