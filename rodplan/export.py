@@ -122,6 +122,7 @@ def summary(result, problem=None) -> dict:
         "simplify_s": result.simplify_s,
         "output_s": result.output_s,
         "resolution_a": result.resolution,
+        "retries": int(getattr(result, "retries", 0)),
         "state_checks": int(result.checks),
         "state_checks_per_s": result.checks_per_second,
         "motion_checks": int(result.motions),

@@ -131,6 +131,9 @@ class PlanResult:
         load_s: seconds spent loading a stored roadmap (reading it, re-checking it for PRM on
             another problem, making the planner from it).
         joints: (k, nq) the arm's joints at each state (with a robot; else empty).
+        recheck_failed: the last attempt's path failed the output re-check (so none is given);
+            retries: how often plan() planned again at half the resolution after that (the
+            times and counts above are the sums over all attempts, ``resolution`` the last).
     """
 
     solved: bool
@@ -162,6 +165,8 @@ class PlanResult:
     clock: str = "wall"
     wall_s: float = 0.0
     cpu_s: float = 0.0
+    recheck_failed: bool = False
+    retries: int = 0
 
     @property
     def checks_per_second(self) -> float:
@@ -407,6 +412,35 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     res = check_resolution(problem, resolution)
     clock = check_clock(clock)
 
+    result = _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_time,
+                   stride, first_solution, metric, roadmap, clock)
+    finest = float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
+    while (result.recheck_failed and roadmap is None and res / 2 >= finest
+           and limit - result.time_s >= RETRY_MIN_S):
+        # the motion checks passed a stretch the output's denser points do not: plan again,
+        # checking motions at half the resolution, in the time that is left
+        res /= 2
+        why = result.message
+        again = _plan(problem, name, params, limit - result.time_s, seed, simplify, res,
+                      progress, simplify_time, stride, first_solution, metric, roadmap, clock)
+        for f in ("time_s", "wall_s", "cpu_s", "simplify_s", "output_s", "checks", "check_s",
+                  "motions"):
+            setattr(again, f, getattr(result, f) + getattr(again, f))
+        again.retries = result.retries + 1
+        note = f"at resolution {2 * res:.4g}: {why}; planned again at {res:.4g}"
+        again.message = f"{note}; {again.message}" if again.message else note
+        result = again
+    return result
+
+
+#: plan() plans again at half the resolution, in the time left, when the output re-check
+#: refuses a path whose motion checks passed (while at least this much time is left)
+RETRY_MIN_S = 0.05
+
+
+def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_time, stride,
+          first_solution, metric, roadmap, clock) -> PlanResult:
+    """One plan() at motion-check resolution ``res`` (arguments checked by plan())."""
     rng = seed_rngs(seed)  # before any OMPL object of this run
     run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
     load_s = 0.0
@@ -488,6 +522,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     else:
         result.message = "; ".join([m for m in [result.message, *failures] if m])
         result.output_s = time.perf_counter() - t0
+        result.recheck_failed = True
         return result
     result.solved = True
     result.exact = exact_legs == n_legs
