@@ -365,7 +365,9 @@ def shortfalls(summary: list[dict], default: str = "PRM") -> list[str]:
 def table(summary: list[dict]) -> str:
     """A markdown table: one row per class; per planner success, median time and median state
     checks (thousands) of the solved runs."""
-    planners = list(dict.fromkeys(s["planner"] for s in summary))
+    seen = list(dict.fromkeys(s["planner"] for s in summary))  # GOAL_PLANNERS first
+    planners = [p for p in GOAL_PLANNERS if p in seen] + [p for p in seen
+                                                          if p not in GOAL_PLANNERS]
     classes = sorted(dict.fromkeys(s["class"] for s in summary))
     by = {(s["class"], s["planner"]): s for s in summary}
     lines = ["| class | runs | " + " | ".join(planners) + " |",
