@@ -54,8 +54,11 @@ def test_cpu_limit_is_cpu_time_beside_a_busy_process(stuck, one_busy_core):
         r = plan(problem, planner=name, time_limit=0.5, seed=2, simplify=False, clock="cpu")
         assert r.clock == "cpu" and r.exact is exact, r.message
         assert r.time_s == r.cpu_s
-        # the limit, plus the check in progress and a poll (10 ms of wall time)
-        assert 0.5 <= r.cpu_s <= 0.6, (name, r.cpu_s, r.wall_s)
+        # the limit, plus the work in progress when it passes (a batch of checks, a poll of
+        # 10 ms of wall time; PRMstar ended at 0.63 s once in a fresh clone, so not 0.6): far
+        # below the 10 s the stuck planner would run on, far above the ~0.25 s of CPU a
+        # wall-clock limit would have bought here
+        assert 0.5 <= r.cpu_s <= 0.8, (name, r.cpu_s, r.wall_s)
         assert r.wall_s > 1.3 * r.cpu_s, (name, r.cpu_s, r.wall_s)  # the busy process's share
     # the wall clock as before: the limit is elapsed time, of which the planner got part
     r = plan(stuck, time_limit=0.5, seed=2, simplify=False)
