@@ -80,6 +80,12 @@ def ompl_seconds(seconds: float) -> float:
     return min(float(seconds), OMPL_MAX_SECONDS)
 
 
+def finest_resolution(problem: Problem) -> float:
+    """The finest motion-check resolution: the sampling box's diagonal over
+    MAX_SEGMENT_POINTS."""
+    return float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
+
+
 def check_resolution(problem: Problem, value, key: str = "`resolution`") -> float:
     """The motion-check resolution for ``problem``: ``default_resolution(rod)`` if value is
     None, else a number in [diagonal / MAX_SEGMENT_POINTS, default_resolution(rod)].
@@ -97,7 +103,7 @@ def check_resolution(problem: Problem, value, key: str = "`resolution`") -> floa
         res = float(value)
     except (TypeError, ValueError, OverflowError):
         res = math.nan
-    finest = float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
+    finest = finest_resolution(problem)
     if isinstance(value, bool) or not (finest <= res <= trusted):
         raise InvalidInputError(
             f"{key}: must be a number in [{finest:.3g}, {trusted:.3g}] (coarser checks miss "
@@ -414,8 +420,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
 
     result = _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_time,
                    stride, first_solution, metric, roadmap, clock)
-    finest = float(np.linalg.norm(2.0 * problem.half_widths)) / MAX_SEGMENT_POINTS
-    while (result.recheck_failed and roadmap is None and res / 2 >= finest
+    while (result.recheck_failed and roadmap is None and res / 2 >= finest_resolution(problem)
            and limit - result.time_s >= RETRY_MIN_S):
         # the motion checks passed a stretch the output's denser points do not: plan again,
         # checking motions at half the resolution, in the time that is left
