@@ -48,6 +48,7 @@ from ..tolerances import RECHECK_RTOL
 from ._ompl import ob, og, ou
 from .bconnection import set_b_planner
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
+from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
 from .metric import chart_scale
 from .registry import VALID_MILESTONES, make_planner, set_params
@@ -140,6 +141,8 @@ class PlanResult:
         recheck_failed: the last attempt's path failed the output re-check (so none is given);
             retries: how often plan() planned again at half the resolution after that (the
             times and counts above are the sums over all attempts, ``resolution`` the last).
+        escapes: the figures of each cornered start or goal of the last attempt (:mod:`.escape`):
+            {end, used, openness, exit_openness, vertices, distance, seconds}.
     """
 
     solved: bool
@@ -173,6 +176,7 @@ class PlanResult:
     cpu_s: float = 0.0
     recheck_failed: bool = False
     retries: int = 0
+    escapes: list = field(default_factory=list)
 
     @property
     def checks_per_second(self) -> float:
@@ -197,7 +201,8 @@ class _Run:
 
     def __init__(self, problem: Problem, resolution: float, rng: np.random.Generator,
                  progress: Callable[[str], None] | None, stride: int | None,
-                 first_solution: bool, planner_name: str, metric: str = "stable"):
+                 first_solution: bool, planner_name: str, metric: str = "stable",
+                 escape: bool = True, escape_seed: int = 0):
         self.problem = problem
         self.first_solution = first_solution
         self.progress = progress
@@ -214,6 +219,11 @@ class _Run:
         self.local_connection = problem.local_connection
         self.strategy = LOCAL_CONNECTIONS[problem.local_connection]
         self.motion = LocalMotion(self.si, self.checker, self.strategy, problem.rod, self.chart)
+        #: the ends' escape trees (escape.py), or None
+        self.escape = (Escape(self.checker, self.strategy, problem.rod, self.chart.w,
+                              problem.half_widths, escape_rng(escape_seed)) if escape else None)
+        #: the figures of each escape tried, in order
+        self.escapes: list[dict] = []
         self.samplers = []
         #: the stored roadmap's PlannerData, and the planner made from it when it was loaded
         #: (plan(roadmap=...)); every leg is a query on that planner
@@ -269,7 +279,7 @@ class _Run:
         """The query's start and goal, for the milestone samplers' query bias."""
         self.query[:] = [np.asarray(a0, dtype=float), np.asarray(a1, dtype=float)]
 
-    def ptc(self, seconds: float, clock: str = "wall"):
+    def ptc(self, seconds: float, clock: str = "wall", wall_s: float | None = None):
         """A timed termination condition, set at once if a callback raises; with the CPU
         clock its wall time is a safety cap and a :class:`.clock.CpuWatch` on the checker's
         batches sets it once ``seconds`` of CPU time are spent.
@@ -278,7 +288,8 @@ class _Run:
         threads too (PRM's solution checker, periodic conditions), and a thread waiting for
         the GIL while the main thread joins it would deadlock.
         """
-        ptc = ob.timedPlannerTerminationCondition(ompl_seconds(ompl_limit(clock, seconds)))
+        cap = ompl_limit(clock, seconds) if wall_s is None else wall_s  # the wall time
+        ptc = ob.timedPlannerTerminationCondition(ompl_seconds(cap))
         self.checker.on_error = ptc.terminate
         if self.checker.error is not None:
             ptc.terminate()
@@ -295,6 +306,48 @@ class _Run:
         """(status string, exact, path (k, 6) or None, goal distance). With ``region`` (a
         ``rodplan.taskspace.Resolved`` gripper pose) the goal is its PoseGoalRegion, and the
         goal distance is the pose distance of the path's end."""
+        now = time.process_time if clock == "cpu" else time.perf_counter
+        t_leg, t_wall = now(), time.perf_counter()
+        cap = ompl_limit(clock, seconds)  # the leg's wall time, the escapes' included
+        ends = [a0, a1] if region is None else [a0]
+        branches = [None, None]
+        if self.escape is not None:
+            for i, a in enumerate(ends):
+                left = seconds - (now() - t_leg)
+                branches[i], info = self.escape(a, ESCAPE_SHARE * left, now)
+                self.reraise()
+                if info["cornered"]:
+                    info.update(end="start" if i == 0 else "goal", used=branches[i] is not None)
+                    self.escapes.append(info)
+                    if self.progress is not None:
+                        self.progress(describe_escape(info))
+        seconds = max(seconds - (now() - t_leg), 1e-3)
+        q0 = a0 if branches[0] is None else branches[0][-1]
+        q1 = a1 if branches[1] is None else branches[1][-1]
+        text, exact, P, gdist, path = self._solve_query(
+            q0, q1, planner_name, params, seconds, region, clock,
+            max(cap - (time.perf_counter() - t_wall), 1e-3))
+        if P is None:
+            return text, exact, P, gdist, path
+        if branches[0] is not None:  # the path from a0: the start's branch, then the query's
+            P = np.vstack([branches[0][:-1], P])
+            _prepend(path, self.chart, self.space, branches[0][:-1])
+        if branches[1] is not None and exact:
+            P = np.vstack([P, branches[1][::-1][1:]])
+            for a in branches[1][::-1][1:]:
+                st = self.chart.make_state(self.space, a)  # held: append copies st()
+                path.append(st())
+            gdist = 0.0
+        elif branches[1] is not None:
+            gdist = float(np.linalg.norm(P[-1] - a1))
+        P[0] = a0
+        if exact and region is None:
+            P[-1] = a1
+        return text, exact, P, gdist, path
+
+    def _solve_query(self, a0, a1, planner_name: str, params: dict, seconds: float,
+                     region=None, clock: str = "wall", wall_s: float | None = None):
+        """:meth:`solve_leg` between the points the query is planned from."""
         pdef = ob.ProblemDefinition(self.si)
         if region is None:
             pdef.setStartAndGoalStates(self.chart.make_state(self.space, a0),
@@ -318,7 +371,8 @@ class _Run:
             planner = make_planner(planner_name, self.si, params)
         set_b_planner(planner, planner_name, params, self)
         planner.setProblemDefinition(pdef)
-        ptc = self.ptc(seconds, clock)
+        ptc = self.ptc(seconds, clock, wall_s)
+        level = ou.getLogLevel()  # a callback's error silences OMPL (validity._guarded)
         try:
             planner.setup()
             status = planner.solve(ptc)
@@ -328,6 +382,7 @@ class _Run:
             raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         finally:
             self.checker.on_batch = self._on_batch
+            ou.setLogLevel(level)
         self.checker.on_error = None
         self.reraise()
         text = status.asString() if hasattr(status, "asString") else str(status)
@@ -364,6 +419,25 @@ class _Run:
         return self.chart.path_to_array(path)
 
 
+def _prepend(path, chart: Chart, space, A: np.ndarray) -> None:
+    """Put the chart points A (in order) before the states of the OMPL path."""
+    for a in A[::-1]:
+        st = chart.make_state(space, a)  # held: prepend copies st()
+        path.prepend(st())
+
+
+def describe_escape(info: dict) -> str:
+    """One line on an end's escape (:meth:`_Run.solve_leg`'s figures)."""
+    end, used = info["end"], info["used"]
+    head = (f"the {end} is in a thin part of the free set ({info['openness']:.0%} of the states "
+            f"probed around it are valid)")
+    if not used:
+        return f"{head}: no more open state found by its escape tree in {info['seconds']:.2f} s"
+    return (f"{head}: planning from a state {info['distance']:.3g} from it along its escape "
+            f"tree ({info['exit_openness']:.0%} valid around it, {info['vertices']} vertices, "
+            f"{info['seconds']:.2f} s)")
+
+
 def arclength(P: np.ndarray) -> tuple[np.ndarray, float]:
     """s in [0, 1] by chart length along P (k, 6), and the length."""
     d = np.linalg.norm(np.diff(P, axis=0), axis=1)
@@ -376,7 +450,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
          seed: int | None = None, simplify: bool = True, resolution: float | None = None,
          progress: Callable[[str], None] | None = None, simplify_time: float | None = None,
          stride: int | None = None, first_solution: bool = False,
-         metric: str = "stable", roadmap=None, clock: str = "wall") -> PlanResult:
+         metric: str = "stable", roadmap=None, clock: str = "wall",
+         escape: bool = True) -> PlanResult:
     """Plan a path for ``problem`` with an OMPL geometric planner (module docstring).
 
     Args:
@@ -400,6 +475,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         clock: what ``time_limit`` and ``time_s`` count: "wall" (elapsed time) or "cpu" (this
             process's CPU time, all threads; with a wall-time cap of ``clock.WALL_CAP`` times
             the limit), :mod:`.clock`.
+        escape: probe the start and goal of each query and, where one is cornered in a thin
+            part of the free set, plan from the end of its escape tree (:mod:`.escape`).
 
     Returns:
         PlanResult. Raises InvalidInputError for bad arguments, PlanningError when OMPL's own
@@ -419,7 +496,7 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
     clock = check_clock(clock)
 
     result = _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_time,
-                   stride, first_solution, metric, roadmap, clock)
+                   stride, first_solution, metric, roadmap, clock, escape)
     while (result.recheck_failed and roadmap is None and res / 2 >= finest_resolution(problem)
            and limit - result.time_s >= RETRY_MIN_S):
         # the motion checks passed a stretch the output's denser points do not: plan again,
@@ -427,7 +504,8 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         res /= 2
         why = result.message
         again = _plan(problem, name, params, limit - result.time_s, seed, simplify, res,
-                      progress, simplify_time, stride, first_solution, metric, roadmap, clock)
+                      progress, simplify_time, stride, first_solution, metric, roadmap, clock,
+                      escape)
         for f in ("time_s", "wall_s", "cpu_s", "simplify_s", "output_s", "checks", "check_s",
                   "motions"):
             setattr(again, f, getattr(result, f) + getattr(again, f))
@@ -444,10 +522,10 @@ RETRY_MIN_S = 0.05
 
 
 def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_time, stride,
-          first_solution, metric, roadmap, clock) -> PlanResult:
+          first_solution, metric, roadmap, clock, escape=True) -> PlanResult:
     """One plan() at motion-check resolution ``res`` (arguments checked by plan())."""
     rng = seed_rngs(seed)  # before any OMPL object of this run
-    run = _Run(problem, res, rng, progress, stride, first_solution, name, metric)
+    run = _Run(problem, res, rng, progress, stride, first_solution, name, metric, escape, seed)
     load_s = 0.0
     if roadmap is not None:
         from .roadmap import read_for, roadmap_planner
@@ -468,6 +546,7 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
     exact_legs = 0
     for k in range(n_legs):
         left = limit - result.time_s
+        n_escapes = len(run.escapes)
         watch = Stopwatch()
         status, exact, P, gdist, path = run.solve_leg(
             legs[k], legs[k + 1], name, params, max(left / (n_legs - k), 1e-3), regions[k],
@@ -480,6 +559,9 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
         result.status, result.goal_distance = status, gdist
         if P is None:
             result.message = f"no path found for leg {k + 1} of {n_legs} ({status})"
+            hints = [describe_escape(e) for e in run.escapes[n_escapes:]]
+            if hints:
+                result.message += "; " + "; ".join(hints)
             break
         raw.append(P)
         paths.append(path)
@@ -499,6 +581,7 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
         result.simplify_s = time.perf_counter() - t0
     result.checks, result.check_s = run.checker.checks, run.checker.seconds
     result.motions = run.checker.motions
+    result.escapes = run.escapes
     if not raw:
         return result
 

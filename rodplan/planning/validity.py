@@ -37,7 +37,7 @@ from ..motion import (
     Checker,
     default_resolution,
 )
-from ._ompl import ob
+from ._ompl import ob, ou
 from .space import PLAIN, Chart
 
 __all__ = ["DEFAULT_RESOLUTION", "DEFAULT_STRIDE", "MOTION_EMA", "MOTION_SCREEN_BELOW",
@@ -63,6 +63,9 @@ def _guarded(checker: Checker, fn, *args) -> bool:
         return fn(*args)
     except BaseException as e:  # noqa: BLE001 - plan() re-raises it after solve returns
         checker.fail(e)
+        # what OMPL logs next is about the False given for this error (plan() restores the
+        # level after the planner returns)
+        ou.setLogLevel(ou.LogLevel.LOG_NONE)
         return False
 
 
