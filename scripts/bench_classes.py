@@ -15,7 +15,8 @@ plans at once in worker processes. Runs go round-robin over the classes (problem
 class, then problem 1, ...; ``--order class`` for one class after another), so a run stopped
 early still covers every class. ``--planners required`` means the 12 planners of
 ``rodplan.planning.registry.REQUIRED``. ``--metric chart --no-query-bias`` plans as rodplan did
-before the scaled chart and the lazy planners' query bias (the "before" of the README's table).
+before the scaled chart and the lazy planners' query bias (the "before" of the README's table);
+``--no-escape`` plans without the escape tree of cornered ends.
 """
 
 from __future__ import annotations
@@ -112,11 +113,12 @@ def _setup(no_query_bias: bool, worker: bool) -> None:
         validity.QUERY_SHARE = 0
 
 
-def run_task(task, time_limit: float, clock: str, metric: str) -> dict:
+def run_task(task, time_limit: float, clock: str, metric: str, escape: bool = True) -> dict:
     """One run's row; an error raised by the run goes into the row (``error``, unsolved)."""
     path, name = task
     try:
-        return pc.run_one(path, name, time_limit, _problem(path), clock=clock, metric=metric)
+        return pc.run_one(path, name, time_limit, _problem(path), clock=clock, metric=metric,
+                          escape=escape)
     except Exception as e:  # noqa: BLE001 - recorded in the row, the benchmark goes on
         return {"class": os.path.basename(os.path.dirname(os.path.abspath(path))),
                 "problem": os.path.basename(path), "planner": name, "solved": False,
@@ -139,7 +141,7 @@ def run(args, planners: list[str]) -> int:
     f, w = open_csv(args.csv)
     sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     run1 = functools.partial(run_task, time_limit=args.time, clock=args.clock,
-                             metric=args.metric)
+                             metric=args.metric, escape=not args.no_escape)
     pool = None
     n, t0 = 0, time.perf_counter()
     try:
@@ -201,6 +203,8 @@ def main(argv=None) -> int:
     ap.add_argument("--csv", default="classes.csv")
     ap.add_argument("--metric", default="stable", choices=("stable", "chart"))
     ap.add_argument("--no-query-bias", action="store_true")
+    ap.add_argument("--no-escape", action="store_true",
+                    help="no escape tree for cornered ends (rodplan/planning/escape.py)")
     ap.add_argument("--goals", action="store_true",
                     help="with --table: each planner's overall success, then every class "
                          "below issue 13's goals (95 %%, PRM 99 %%, 20x the best)")

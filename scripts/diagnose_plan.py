@@ -1,11 +1,13 @@
 """Why a planner does or does not solve one problem: the planner's data after one run.
 
     python scripts/diagnose_plan.py PROBLEM.yaml [--planner PRM] [--time 10] [--seed N]
+        [--no-escape]
 
 Runs one query as ``plan()`` does (same space, validity, motion validator, samplers, seeds)
 and prints the roadmap or tree OMPL built: vertices, edges, connected components, the
 components of the start and goal and their sizes, state checks, motion checks (valid share),
-the time spent in them, and the start's and goal's distance to their nearest vertex.
+the time spent in them, the start's and goal's distance to their nearest vertex, and the
+escape trees of a cornered start or goal (``--no-escape``: none).
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ def main(argv=None) -> None:
     ap.add_argument("--planner", default=None)
     ap.add_argument("--time", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--no-escape", action="store_true",
+                    help="no escape tree for a cornered start or goal (planning/escape.py)")
     args = ap.parse_args(argv)
     problem = load_problem(args.problem)
     name = args.planner or problem.planner
@@ -70,7 +74,8 @@ def main(argv=None) -> None:
 
     solve.make_planner = capture
     rng = seed_rngs(seed or 0)
-    run = _Run(problem, check_resolution(problem, None), rng, None, None, True, name)
+    run = _Run(problem, check_resolution(problem, None), rng, None, None, True, name,
+               escape=not args.no_escape, escape_seed=seed or 0)
     t0 = time.perf_counter()
     status, exact, P, gdist, path = run.solve_leg(problem.start, problem.goal, name, {},
                                                   args.time)
@@ -80,6 +85,8 @@ def main(argv=None) -> None:
           f" = {np.linalg.norm(problem.goal - problem.start):.1f}, resolution {c.resolution:g}")
     print(f"state checks {c.checks} ({c.seconds:.2f} s in FREECONF, {c.checks / dt:.0f}/s), "
           f"motion checks {c.motions} ({c.valid_motions} valid)")
+    for e in run.escapes:  # the planner's start or goal is then the escape's end
+        print(solve.describe_escape(e))
     if B_EDGES:
         T = np.array([b[0] for b in B_EDGES])
         print(f"B edges: {len(T)}, {T.sum():.2f} s in all, median {np.median(T):.3f} s; "

@@ -115,3 +115,18 @@ def test_plan_from_a_cornered_goal():
     assert ok.all()
     np.testing.assert_allclose(r.path[0], problem.start, rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.path[-1], problem.goal, rtol=0, atol=1e-12)
+
+
+def test_bench_escape_counts_the_cornered_end(capsys):
+    """scripts/bench_escape.py on that problem: its goal is the one cornered end of two."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_escape", os.path.join(HERE, "..", "scripts", "bench_escape.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main([os.path.join(HERE, "data", "escape_cornered_goal.yaml"), "--time", "0.2",
+                     "--seeds", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("data/escape_cornered_goal.yaml goal: 0% open;"), out
+    assert "cornered ends: 1 of 2" in out

@@ -14,11 +14,14 @@ What. Before a query, each end is probed: ``ESCAPE_PROBES`` states at distance
 ``ESCAPE_RADIUS`` times the box's extent around it, in the planner's coordinates y = w a
 (:class:`.space.Chart`), drawn from their own generator (the planner's random numbers are not
 touched). With fewer than ``ESCAPE_OPEN`` of them valid the end is *cornered*, and a tree is
-grown from it (an RRT in batches of ``ESCAPE_BATCH``: targets drawn in a ball around the tree,
-each joined by one step from its nearest vertex, the step and the motion checked with the
-problem's checker and local connection) in a metric learned from the tree itself: distances,
-targets and steps are taken in z = L^-1 (y - mean), with L L^T the covariance of the tree's
+grown from it in batches of ``ESCAPE_BATCH`` steps, each state and motion checked with the
+problem's checker and local connection, in metrics learned from the tree itself. Half the steps
+are an RRT's: targets drawn in a ball around the tree, each joined by a step from its nearest
+vertex, distances and targets taken in z = L^-1 (y - mean), L L^T the covariance of the tree's
 vertices (plus a small multiple of the identity), so a tree lying along a tube samples along it.
+The other half start from one of the ``ESCAPE_FRONT`` vertices farthest from the end, in
+directions drawn from the covariance of the latest ``ESCAPE_RECENT`` valid steps: along a
+straight tube, where the RRT's targets mostly lie beside the tube.
 The step grows after batches where more than a quarter of the steps were valid and shrinks after
 batches where none was. Whenever the tree reaches farther from the end than before (by half the
 probe radius) its farthest vertex is probed; the first vertex with at least ``ESCAPE_OPEN`` of
@@ -27,10 +30,12 @@ joined to the planner's path (so every edge of the output is still checked, and 
 re-checked as any other). The escape has at most ``ESCAPE_SHARE`` of the leg's time; if it runs
 out, the most open vertex probed is used if it is more open than the end, else the end itself.
 
-Measured (``python scripts/diagnose_escape.py PROBLEM.yaml``, 10 s at most): on the six worst
-ends of the class table the tree reached an open vertex after 0.4-1.6 s of CPU (4.9 s on
-p05 above), 11-38 from the end; the same tree with a fixed round metric (steps drawn in y)
-reached one on two of the six within 10 s.
+Measured (``python scripts/bench_escape.py FILES --seeds 3``, 2.5 s of CPU per tree, on the
+ten cornered ends behind the class table's timeouts): with the learned metric 27 of 30 trees
+reached an open vertex (median 0.49 s of CPU, 2-47 from the end); with the metric kept round,
+15 of 30. On a straight tube of radius 0.004 opening into a ball (tests/test_escape.py) the
+learned tree gets through in 0.1-0.3 s; an RRT in the tree's covariance alone filled the
+tube with 4,000 vertices a third of the way along, hence the steps from its front.
 """
 
 from __future__ import annotations
@@ -72,9 +77,13 @@ class Escape:
         w: (dim,) the chart's scale (y = w a).
         half_widths: (dim,) the box.
         rng: numpy Generator (:func:`escape_rng`).
+        learned: learn the tree's metric (module docstring); False keeps it round (the
+            planner's y), for comparison (scripts/bench_escape.py).
     """
 
-    def __init__(self, checker, strategy, rod, w, half_widths, rng: np.random.Generator):
+    def __init__(self, checker, strategy, rod, w, half_widths, rng: np.random.Generator,
+                 learned: bool = True):
+        self.learned = learned
         self.checker = checker
         self.strategy = strategy
         self.rod = rod
@@ -122,7 +131,7 @@ class Escape:
         while now() - t0 < seconds and count < ESCAPE_MAX_NODES:
             batches += 1
             T = Y[:count]
-            if count > 2 * n and batches % 4 == 0:  # the metrics learned from the tree
+            if self.learned and count > 2 * n and batches % 4 == 0:  # learned from the tree
                 L_tree = np.linalg.cholesky(np.cov(T.T) + eps_min ** 2 * np.eye(n))
                 mean = T.mean(axis=0)
                 S = steps[max(1, count - ESCAPE_RECENT):count]
