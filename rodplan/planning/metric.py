@@ -37,15 +37,31 @@ METRIC_MIN = 16
 METRIC_SEED = 20140601
 #: the choices of plan(metric=...)
 METRICS = ("stable", "chart")
+#: the tree planners' range: the largest of extent / 2, extent / 4, ... (RANGE_LADDER steps)
+#: at which at least RANGE_STABLE of the states that far from the stable samples are stable
+RANGE_LADDER = 10
+RANGE_STABLE = 0.5
+#: the planners given the learned range. Measured on problems 0-7 of c1,2,0.6-far-clutter-r0.02-A
+#: (10 s of CPU, OMPL's range against the learned one, solved and state checks in all):
+#: RRT 3 and 3 of 8 (452k and 243k checks), RRTstar 3 and 3 (369k, 199k), KPIECE1 7 and 7
+#: (202k, 60k), SBL 7 and 8 (203k, 32k); RRTConnect 18 and 20 of 20 (393k, 16.5k). The others
+#: keep OMPL's: EST 7 and 6 of 8, BiEST 8 and 4; LazyPRM's range is the radius within which its
+#: milestones are joined, and at the learned one it solved none of 20 problems it solves
+RANGE_PLANNERS = frozenset({"RRTConnect", "RRT", "RRTstar", "KPIECE1", "SBL"})
+
+
+def _rod(stiffness: tuple, length: float, load: tuple) -> Rod:
+    w = float(np.linalg.norm(load)) if load else 0.0
+    return (Rod(stiffness, 0.0, length) if w == 0.0 else
+            Rod(stiffness, 0.0, length, weight=w, gravity=np.asarray(load) / w))
 
 
 @functools.cache
-def _stable_scale(stiffness: tuple, length: float, moment_max: float,
-                  force_max: float, load: tuple = ()) -> tuple:
-    w = float(np.linalg.norm(load)) if load else 0.0
-    rod = (Rod(stiffness, 0.0, length) if w == 0.0 else
-           Rod(stiffness, 0.0, length, weight=w, gravity=np.asarray(load) / w))
-    fc = FreeConf(rod)
+def _stable_samples(stiffness: tuple, length: float, moment_max: float, force_max: float,
+                    load: tuple = ()) -> np.ndarray | None:
+    """METRIC_SAMPLES (or more) stable samples of the box, or None if fewer than METRIC_MIN
+    were found in METRIC_MAX_DRAWS draws."""
+    fc = FreeConf(_rod(stiffness, length, load))
     h = np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
     rng = np.random.default_rng(METRIC_SEED)
     found, drawn = [], 0
@@ -55,7 +71,14 @@ def _stable_scale(stiffness: tuple, length: float, moment_max: float,
         found.append(A[ok])
         drawn += len(A)
     S = np.vstack(found)
-    if len(S) < METRIC_MIN:
+    return None if len(S) < METRIC_MIN else S
+
+
+@functools.cache
+def _stable_scale(stiffness: tuple, length: float, moment_max: float,
+                  force_max: float, load: tuple = ()) -> tuple:
+    S = _stable_samples(stiffness, length, moment_max, force_max, load)
+    if S is None:
         return (1.0,) * 6
     sigma_m = float(np.sqrt(np.mean(S[:, :3] ** 2)))
     sigma_f = float(np.sqrt(np.mean(S[:, 3:] ** 2)))
@@ -63,6 +86,31 @@ def _stable_scale(stiffness: tuple, length: float, moment_max: float,
         return (1.0,) * 6
     lam = sigma_f / sigma_m
     return (lam,) * 3 + (1.0,) * 3
+
+
+@functools.cache
+def _stable_range(stiffness: tuple, length: float, moment_max: float, force_max: float,
+                  load: tuple, w: tuple) -> float | None:
+    S = _stable_samples(stiffness, length, moment_max, force_max, load)
+    if S is None:
+        return None
+    fc = FreeConf(_rod(stiffness, length, load))
+    h = np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
+    wa = np.asarray(w, dtype=float)
+    extent = float(np.linalg.norm(2.0 * h * wa))
+    rng = np.random.default_rng(METRIC_SEED + 1)
+    for k in range(1, RANGE_LADDER + 1):
+        r = extent * 2.0 ** -k
+        D = rng.normal(size=S.shape)
+        D /= np.linalg.norm(D, axis=1)[:, None]
+        P = S + r * D / wa
+        inside = np.all(np.abs(P) <= h, axis=1)
+        ok = np.zeros(len(P), dtype=bool)
+        if inside.any():
+            ok[inside] = fc.check_batch(P[inside])[0]
+        if ok.mean() >= RANGE_STABLE:
+            return r
+    return None
 
 
 def chart_scale(rod: Rod, moment_max: float, force_max: float,
@@ -76,3 +124,25 @@ def chart_scale(rod: Rod, moment_max: float, force_max: float,
     load = () if rod.weightless else tuple(rod.load.tolist())  # with weight: its base-frame load
     return np.array(_stable_scale(c, float(rod.length), float(moment_max), float(force_max),
                                   load))
+
+
+def tree_range(rod: Rod, moment_max: float, force_max: float, w) -> float | None:
+    """The tree planners' range in y = w a (module docstring), or None (too few stable
+    samples, or none of the ladder's distances is short enough)."""
+    c = tuple(float(x) for x in rod.stiffness)
+    load = () if rod.weightless else tuple(rod.load.tolist())
+    return _stable_range(c, float(rod.length), float(moment_max), float(force_max), load,
+                         tuple(float(x) for x in np.asarray(w, dtype=float)))
+
+
+def set_tree_range(planner, name: str, params: dict, run) -> None:
+    """With local connection A and the stable metric (``run``: the plan's ``solve._Run``): a
+    planner of ``RANGE_PLANNERS`` whose ``range`` the user did not set gets ``run.tree_range``
+    (OMPL's default is a fifth of the space's extent)."""
+    from .registry import set_params
+
+    r = run.tree_range
+    if (r is None or run.local_connection != "A" or "range" in params
+            or name not in RANGE_PLANNERS):
+        return
+    set_params(planner, name, {"range": r})

@@ -50,7 +50,7 @@ from .bconnection import set_b_planner
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
-from .metric import chart_scale
+from .metric import chart_scale, set_tree_range, tree_range
 from .registry import VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
@@ -214,6 +214,10 @@ class _Run:
         self.chart = Chart(problem.moment_max, problem.force_max, scale,
                            half_widths=problem.half_widths)
         self.space = self.chart.make_space()
+        #: the tree planners' range in y (metric.tree_range), with the stable metric
+        self.tree_range = (tree_range(problem.rod, problem.moment_max, problem.force_max,
+                                      self.chart.w)
+                           if problem.dim == 6 and metric == "stable" else None)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker, self.chart)
         self.local_connection = problem.local_connection
@@ -370,6 +374,7 @@ class _Run:
         else:
             planner = make_planner(planner_name, self.si, params)
         set_b_planner(planner, planner_name, params, self)
+        set_tree_range(planner, planner_name, params, self)
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds, clock, wall_s)
         level = ou.getLogLevel()  # a callback's error silences OMPL (validity._guarded)
