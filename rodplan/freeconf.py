@@ -16,7 +16,8 @@ between s = ... and s = ...``, ``hits obstacle k (type) at s = ...``.
 The number of nodes handed to the checker follows the curvature: |f| and
 h = 1/2 sum m_i^2 / c_i + f1 are conserved, which bounds the curvature along the rod by a alone
 (``collision.curvature_bound``); the checker says how many nodes that curvature needs
-(``collision.nodes_for``, see ``rodplan.collision.sampling``).
+(``collision.nodes_for``, see ``rodplan.collision.sampling``). Each point gets its own
+count, also in a batch, so its verdict does not depend on the points checked with it.
 """
 
 from __future__ import annotations
@@ -97,7 +98,8 @@ class FreeConf(ValidityTest):
         self._c = tuple(float(x) for x in rod.stiffness)
 
     def nodes_for(self, A: np.ndarray) -> int:
-        """Nodes for the chart points A (k, 6): enough for the largest curvature bound."""
+        """Nodes for the chart points A (k, 6): enough for the largest curvature bound
+        (``check_batch`` takes each row's own, :meth:`nodes_rows`)."""
         if self.collision is None or not hasattr(self.collision, "nodes_for"):
             return self.n_nodes
         if len(A) == 1:  # the planner's case: plain floats are several times faster here
@@ -144,8 +146,29 @@ class FreeConf(ValidityTest):
         states): the verdict skips its screening pass (``Rod.shapes``).
         """
         A = points_fast(A)  # the shape here, finiteness in the kernel call (named there)
+        n = self.nodes_rows(A)
+        if len(A) == 0 or np.all(n == n[0]):
+            return self._check_rows(A, int(n[0]) if len(A) else self.n_nodes, screen)
+        # each row with its own node count, so that a verdict does not depend on the rows
+        # checked with it (a state within the sagitta tolerance of a contact can be valid
+        # with 33 nodes and not with 49)
+        ok = np.zeros(len(A), dtype=bool)
+        tips = np.zeros((len(A), 4, 4))
+        for nodes in np.unique(n):
+            idx = np.flatnonzero(n == nodes)
+            ok[idx], tips[idx] = self._check_rows(A[idx], int(nodes), screen)
+        return ok, tips
+
+    def nodes_rows(self, A: np.ndarray) -> np.ndarray:
+        """Nodes for each of the chart points A (k, 6): :meth:`nodes_for` row by row."""
+        if self.collision is None or not hasattr(self.collision, "nodes_for") or len(A) < 2:
+            return np.full(len(A), self.nodes_for(A) if len(A) else self.n_nodes)
+        kappa = curvature_bound(self.rod.stiffness, A)
+        return np.array([max(self.n_nodes, self.collision.nodes_for(k)) for k in kappa.tolist()])
+
+    def _check_rows(self, A: np.ndarray, nodes: int, screen: bool):
         # the chart test, then the verdict (the cheapest tests first) run in one kernel call
-        ok, _, tips, pos = self._shape(A, screen)
+        ok, _, tips, pos = self.rod.shapes(A, nodes, screen=screen)
         if self.strain is not None and ok.any():
             idx = np.flatnonzero(ok)
             ok[idx] = ~self.strain.exceeds(A[idx], pos[idx])
