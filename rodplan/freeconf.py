@@ -147,7 +147,7 @@ class FreeConf(ValidityTest):
         """
         A = points_fast(A)  # the shape here, finiteness in the kernel call (named there)
         n = self.nodes_rows(A)
-        if len(A) == 0 or np.all(n == n[0]):
+        if len(A) < 2 or np.all(n == n[0]):
             return self._check_rows(A, int(n[0]) if len(A) else self.n_nodes, screen)
         # each row with its own node count, so that a verdict does not depend on the rows
         # checked with it (a state within the sagitta tolerance of a contact can be valid
@@ -162,7 +162,7 @@ class FreeConf(ValidityTest):
     def nodes_rows(self, A: np.ndarray) -> np.ndarray:
         """Nodes for each of the chart points A (k, 6): :meth:`nodes_for` row by row."""
         if self.collision is None or not hasattr(self.collision, "nodes_for") or len(A) < 2:
-            return np.full(len(A), self.nodes_for(A) if len(A) else self.n_nodes)
+            return np.full(len(A), self.nodes_for(A))
         kappa = curvature_bound(self.rod.stiffness, A)
         return np.array([max(self.n_nodes, self.collision.nodes_for(k)) for k in kappa.tolist()])
 

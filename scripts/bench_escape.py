@@ -23,6 +23,7 @@ from rodplan.motion import LOCAL_CONNECTIONS, Checker
 from rodplan.planning.escape import ESCAPE_OPEN, ESCAPE_SHARE, Escape, escape_rng
 from rodplan.planning.metric import chart_scale
 from rodplan.planning.solve import check_resolution
+from rodplan.planning.space import Chart
 from rodplan.problem import load_problem
 
 METRICS = {"learned": True, "round": False}
@@ -52,8 +53,9 @@ def main(argv=None) -> int:
         problem = load_problem(path)
         checker = Checker(problem.freeconf, check_resolution(problem, None))
         strategy = LOCAL_CONNECTIONS[problem.local_connection]
-        w = chart_scale(problem.rod, problem.moment_max, problem.force_max)
-        probe = Escape(checker, strategy, problem.rod, w, problem.half_widths, escape_rng(0))
+        chart = Chart(problem.moment_max, problem.force_max,
+                      chart_scale(problem.rod, problem.moment_max, problem.force_max))
+        probe = Escape(checker, strategy, problem.rod, chart, escape_rng(0))
         for end in ("start", "goal"):
             a = np.asarray(getattr(problem, end), dtype=float)
             ends += 1
@@ -64,8 +66,8 @@ def main(argv=None) -> int:
             cells = []
             for metric, learned in METRICS.items():
                 for seed in range(args.seeds):
-                    esc = Escape(checker, strategy, problem.rod, w, problem.half_widths,
-                                 escape_rng(seed), learned=learned)
+                    esc = Escape(checker, strategy, problem.rod, chart, escape_rng(seed),
+                                 learned=learned)
                     _, info = esc(a, args.time, time.process_time)
                     reached = info["exit_openness"] >= ESCAPE_OPEN
                     figures[metric].append((reached, info["seconds"]))

@@ -16,6 +16,7 @@ import pytest
 
 from rodplan import load_problem, plan
 from rodplan.planning.escape import ESCAPE_OPEN, ESCAPE_PROBES, Escape, escape_rng
+from rodplan.planning.space import Chart
 
 HERE = os.path.dirname(__file__)
 
@@ -56,7 +57,8 @@ class Straight:
 
 def escape(seed=0):
     checker = TubeChecker()
-    return Escape(checker, Straight(), None, np.ones(6), np.ones(6), escape_rng(seed)), checker
+    chart = Chart(1.0, 1.0)  # the box [-1, 1]^6, y = a
+    return Escape(checker, Straight(), None, chart, escape_rng(seed)), checker
 
 
 def test_an_open_end_is_left_alone():

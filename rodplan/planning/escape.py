@@ -74,23 +74,22 @@ class Escape:
         checker: the problem's ``rodplan.motion.Checker``.
         strategy: the local connection (``rodplan.motion.LOCAL_CONNECTIONS``).
         rod: the rod (for the local connection).
-        w: (dim,) the chart's scale (y = w a).
-        half_widths: (dim,) the box.
+        chart: the planning coordinates y = w a and the box (:class:`.space.Chart`).
         rng: numpy Generator (:func:`escape_rng`).
         learned: learn the tree's metric (module docstring); False keeps it round (the
             planner's y), for comparison (scripts/bench_escape.py).
     """
 
-    def __init__(self, checker, strategy, rod, w, half_widths, rng: np.random.Generator,
+    def __init__(self, checker, strategy, rod, chart, rng: np.random.Generator,
                  learned: bool = True):
         self.learned = learned
         self.checker = checker
         self.strategy = strategy
         self.rod = rod
-        self.w = np.asarray(w, dtype=float)
-        self.h = np.asarray(half_widths, dtype=float)
+        self.w = chart.w
+        self.h = chart.half_widths
         self.rng = rng
-        self.radius = ESCAPE_RADIUS * float(np.linalg.norm(2.0 * self.h * self.w))
+        self.radius = ESCAPE_RADIUS * chart.extent
 
     def openness(self, a: np.ndarray) -> float:
         """Share of valid states among ESCAPE_PROBES at distance ``radius`` (in y) from a."""
@@ -120,6 +119,7 @@ class Escape:
         Y = np.empty((ESCAPE_MAX_NODES, n))
         Y[0] = y0
         parent = np.full(ESCAPE_MAX_NODES, -1)
+        dist = np.zeros(ESCAPE_MAX_NODES)  # each vertex's distance from the end, in y
         count = 1
         eps = self.radius / 4.0
         eps_min = self.radius / 64.0
@@ -145,8 +145,7 @@ class Escape:
             near_rrt = ((targets[:, None, :] - Z[None]) ** 2).sum(axis=-1).argmin(axis=1)
             V_rrt = (targets - Z[near_rrt]) @ L_tree.T
             # the other half: from the tree's farthest vertices, shaped by its latest steps
-            dist = np.linalg.norm(T - y0, axis=1)
-            front = np.argsort(dist)[-ESCAPE_FRONT:]
+            front = np.argsort(dist[:count])[-ESCAPE_FRONT:]
             near_front = front[self.rng.integers(0, len(front), ESCAPE_BATCH - half)]
             V_front = self.rng.normal(size=(ESCAPE_BATCH - half, n)) @ L_step.T
             near = np.concatenate([near_rrt, near_front])
@@ -169,14 +168,14 @@ class Escape:
                 if valid:
                     Y[count], parent[count] = N[j], near[j]
                     steps[count] = N[j] - T[near[j]]
+                    dist[count] = np.linalg.norm(N[j] - y0)
                     count += 1
                     added += 1
             if added == 0:
                 eps = max(eps / 1.5, eps_min)
             elif added > ESCAPE_BATCH / 4:
                 eps = min(eps * 1.5, self.radius)
-            dist = np.linalg.norm(Y[:count] - y0, axis=1)
-            far = int(dist.argmax())
+            far = int(dist[:count].argmax())
             info["distance"] = float(dist[far])
             if dist[far] > probed + self.radius / 2.0:
                 probed = float(dist[far])

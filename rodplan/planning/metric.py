@@ -27,6 +27,8 @@ import numpy as np
 
 from ..freeconf import FreeConf
 from ..mechanics import Rod
+from ..tolerances import box_half_widths
+from .space import Chart
 
 #: stable samples the spreads are estimated from (the estimate's relative error ~ 1/sqrt(2n))
 METRIC_SAMPLES = 64
@@ -62,7 +64,7 @@ def _stable_samples(stiffness: tuple, length: float, moment_max: float, force_ma
     """METRIC_SAMPLES (or more) stable samples of the box, or None if fewer than METRIC_MIN
     were found in METRIC_MAX_DRAWS draws."""
     fc = FreeConf(_rod(stiffness, length, load))
-    h = np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
+    h = box_half_widths(moment_max, force_max)
     rng = np.random.default_rng(METRIC_SEED)
     found, drawn = [], 0
     while sum(len(x) for x in found) < METRIC_SAMPLES and drawn < METRIC_MAX_DRAWS:
@@ -95,9 +97,8 @@ def _stable_range(stiffness: tuple, length: float, moment_max: float, force_max:
     if S is None:
         return None
     fc = FreeConf(_rod(stiffness, length, load))
-    h = np.array([moment_max] * 3 + [force_max] * 3, dtype=float)
-    wa = np.asarray(w, dtype=float)
-    extent = float(np.linalg.norm(2.0 * h * wa))
+    chart = Chart(moment_max, force_max, w)
+    h, wa, extent = chart.half_widths, chart.w, chart.extent
     rng = np.random.default_rng(METRIC_SEED + 1)
     for k in range(1, RANGE_LADDER + 1):
         r = extent * 2.0 ** -k

@@ -224,8 +224,8 @@ class _Run:
         self.strategy = LOCAL_CONNECTIONS[problem.local_connection]
         self.motion = LocalMotion(self.si, self.checker, self.strategy, problem.rod, self.chart)
         #: the ends' escape trees (escape.py), or None
-        self.escape = (Escape(self.checker, self.strategy, problem.rod, self.chart.w,
-                              problem.half_widths, escape_rng(escape_seed)) if escape else None)
+        self.escape = (Escape(self.checker, self.strategy, problem.rod, self.chart,
+                              escape_rng(escape_seed)) if escape else None)
         #: the figures of each escape tried, in order
         self.escapes: list[dict] = []
         self.samplers = []
@@ -335,12 +335,10 @@ class _Run:
             return text, exact, P, gdist, path
         if branches[0] is not None:  # the path from a0: the start's branch, then the query's
             P = np.vstack([branches[0][:-1], P])
-            _prepend(path, self.chart, self.space, branches[0][:-1])
+            self._add_states(path, branches[0][:-1], front=True)
         if branches[1] is not None and exact:
             P = np.vstack([P, branches[1][::-1][1:]])
-            for a in branches[1][::-1][1:]:
-                st = self.chart.make_state(self.space, a)  # held: append copies st()
-                path.append(st())
+            self._add_states(path, branches[1][::-1][1:], front=False)
             gdist = 0.0
         elif branches[1] is not None:
             gdist = float(np.linalg.norm(P[-1] - a1))
@@ -348,6 +346,15 @@ class _Run:
         if exact and region is None:
             P[-1] = a1
         return text, exact, P, gdist, path
+
+    def _add_states(self, path, A: np.ndarray, front: bool) -> None:
+        """Put the chart points A (in order) before or after the states of the OMPL path."""
+        for a in (A[::-1] if front else A):
+            st = self.chart.make_state(self.space, a)  # held: the path copies st()
+            if front:
+                path.prepend(st())
+            else:
+                path.append(st())
 
     def _solve_query(self, a0, a1, planner_name: str, params: dict, seconds: float,
                      region=None, clock: str = "wall", wall_s: float | None = None):
@@ -422,13 +429,6 @@ class _Run:
             if not changed:
                 break
         return self.chart.path_to_array(path)
-
-
-def _prepend(path, chart: Chart, space, A: np.ndarray) -> None:
-    """Put the chart points A (in order) before the states of the OMPL path."""
-    for a in A[::-1]:
-        st = chart.make_state(space, a)  # held: prepend copies st()
-        path.prepend(st())
 
 
 def describe_escape(info: dict) -> str:

@@ -75,6 +75,11 @@ class Chart:
             raise ValueError(f"chart scale must be {self.dim} finite numbers > 0, got {scale!r}")
         self.w = w
 
+    @property
+    def extent(self) -> float:
+        """The box's diagonal in y (OMPL's ``getMaximumExtent`` of :meth:`make_space`)."""
+        return float(np.linalg.norm(2.0 * self.w * self.half_widths))
+
     def make_space(self) -> ob.RealVectorStateSpace:
         """The OMPL space: the box in y."""
         h = self.w * self.half_widths
