@@ -31,19 +31,29 @@ def stuck():
 
 @pytest.fixture
 def one_busy_core():
-    """This thread (and the planner threads it starts) and a busy process on one core, so
-    the planner gets about half of it: wall time about twice the CPU time."""
+    """This process (all its threads: the kernel's lane threads an earlier test started, and
+    the planner threads it starts) and a busy process on one core, so the planner gets about
+    half of it: wall time about twice the CPU time."""
     core = min(os.sched_getaffinity(0))
     before = os.sched_getaffinity(0)
     busy = subprocess.Popen([sys.executable, "-c", f"import os\nos.sched_setaffinity(0, {{{core}}})"
                              "\nwhile True: pass"])
-    os.sched_setaffinity(0, {core})
+    _pin_threads({core})
     try:
         yield
     finally:
-        os.sched_setaffinity(0, before)
+        _pin_threads(before)
         busy.kill()
         busy.wait()
+
+
+def _pin_threads(cores) -> None:
+    """sched_setaffinity acts on one thread: set it for every thread of this process."""
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setaffinity(int(tid), cores)
+        except OSError:  # the thread ended meanwhile
+            pass
 
 
 def test_cpu_limit_is_cpu_time_beside_a_busy_process(stuck, one_busy_core):
