@@ -50,6 +50,9 @@ RANGE_STABLE = 0.5
 #: keep OMPL's: EST 7 and 6 of 8, BiEST 8 and 4; LazyPRM's range is the radius within which its
 #: milestones are joined, and at the learned one it solved none of 20 problems it solves
 RANGE_PLANNERS = frozenset({"RRTConnect", "RRT", "RRTstar", "KPIECE1", "SBL"})
+#: share of the valid-state sampler's draws taken from the stable set's Gaussian
+#: (:func:`stable_proposal`); the rest are uniform in the box
+PROPOSAL_SHARE = 0.5
 
 
 def _rod(stiffness: tuple, length: float, load: tuple) -> Rod:
@@ -112,6 +115,49 @@ def _stable_range(stiffness: tuple, length: float, moment_max: float, force_max:
         if ok.mean() >= RANGE_STABLE:
             return r
     return None
+
+
+class Proposal:
+    """The Gaussian fitted to the stable samples of the box (their mean and covariance), drawn
+    inside the box: the milestone sampler's proposal (``validity.BatchValidStateSampler``).
+
+    Why. Only 1.2-4.7 % of the paper's box is stable (c = (1, 2, 0.6) to (2, 1, 1)), so a
+    uniform sampler checks 20-80 states per valid milestone; about 60 % of this Gaussian's
+    draws are stable. Every draw is still checked by FREECONF, and the uniform share keeps
+    every state of the box at a positive density.
+    """
+
+    def __init__(self, mean: np.ndarray, chol: np.ndarray, half_widths: np.ndarray):
+        self.mean = np.asarray(mean, dtype=float)
+        self.chol = np.asarray(chol, dtype=float)
+        self.h = np.asarray(half_widths, dtype=float)
+
+    def draw(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        """Up to k draws (m, 6) of the Gaussian, those outside the box dropped."""
+        G = self.mean + rng.standard_normal((k, len(self.mean))) @ self.chol.T
+        return G[np.all(np.abs(G) <= self.h, axis=1)]
+
+
+@functools.cache
+def _stable_gaussian(stiffness: tuple, length: float, moment_max: float, force_max: float,
+                     load: tuple = ()) -> tuple | None:
+    S = _stable_samples(stiffness, length, moment_max, force_max, load)
+    if S is None:
+        return None
+    try:
+        chol = np.linalg.cholesky(np.cov(S.T))
+    except np.linalg.LinAlgError:  # degenerate samples: no proposal
+        return None
+    return S.mean(axis=0), chol
+
+
+def stable_proposal(rod: Rod, moment_max: float, force_max: float) -> Proposal | None:
+    """The milestone sampler's :class:`Proposal` for the rod and box (from the same stable
+    samples as the metric), or None (too few stable samples)."""
+    c = tuple(float(x) for x in rod.stiffness)
+    load = () if rod.weightless else tuple(rod.load.tolist())
+    g = _stable_gaussian(c, float(rod.length), float(moment_max), float(force_max), load)
+    return None if g is None else Proposal(*g, box_half_widths(moment_max, force_max))
 
 
 def chart_scale(rod: Rod, moment_max: float, force_max: float,

@@ -50,7 +50,7 @@ from .bconnection import set_b_planner
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
-from .metric import chart_scale, set_tree_range, tree_range
+from .metric import chart_scale, set_tree_range, stable_proposal, tree_range
 from .registry import VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
@@ -218,6 +218,9 @@ class _Run:
         self.tree_range = (tree_range(problem.rod, problem.moment_max, problem.force_max,
                                       self.chart.w)
                            if problem.dim == 6 and metric == "stable" else None)
+        #: the milestone sampler's proposal (metric.stable_proposal), with the stable metric
+        self.proposal = (stable_proposal(problem.rod, problem.moment_max, problem.force_max)
+                         if problem.dim == 6 and metric == "stable" else None)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker, self.chart)
         self.local_connection = problem.local_connection
@@ -238,7 +241,8 @@ class _Run:
         self._goals = []
 
         def alloc(si):
-            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart)
+            s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart,
+                                       self.proposal)
             s.near = self.query
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
@@ -473,7 +477,9 @@ def plan(problem: Problem, planner: str | None = None, time_limit: float | None 
         first_solution: stop optimizing planners (RRTstar, PRMstar, BITstar, ...) at their
             first exact solution instead of using the whole time limit to improve it.
         metric: the planner's metric, "stable" (moments weighted by the stable set's spread,
-            :mod:`.metric`) or "chart" (the plain chart); outputs are in chart units either way.
+            the tree planners' range and the milestones' proposal learned from it,
+            :mod:`.metric`) or "chart" (the plain chart, OMPL's range, uniform milestones);
+            outputs are in chart units either way.
         roadmap: a stored roadmap (``roadmap.load``) PRM or LazyPRM start from; reading it,
             (for PRM on another problem) checking it again, and making the planner's graph
             from it are timed apart, in ``load_s``.

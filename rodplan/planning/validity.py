@@ -10,8 +10,9 @@ sampler, all calling :class:`rodplan.freeconf.FreeConf` through one
   others) ``lastValid.first`` gets the last valid state and ``lastValid.second`` its
   parameter, as OMPL's DiscreteMotionValidator reports them. The segment logic, the
   screening of motion points and the default resolution are in :mod:`rodplan.motion`.
-* Valid-state sampling (PRM's roadmap growth, SBL): uniform samples in the box are
-  checked a batch at a time and handed out one by one; ``sampleNear`` tries growing batches in
+* Valid-state sampling (PRM's roadmap growth, SBL): samples of the box, half of them
+  uniform and half from the stable set's Gaussian (``metric.Proposal``), are checked a batch
+  at a time and handed out one by one; ``sampleNear`` tries growing batches in
   the cube of half width ``distance`` around the given state, clipped to the box (as OMPL's
   RealVectorStateSampler does).
 
@@ -38,6 +39,7 @@ from ..motion import (
     default_resolution,
 )
 from ._ompl import ob, ou
+from .metric import PROPOSAL_SHARE
 from .space import PLAIN, Chart
 
 __all__ = ["DEFAULT_RESOLUTION", "DEFAULT_STRIDE", "MOTION_EMA", "MOTION_SCREEN_BELOW",
@@ -143,15 +145,18 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         half_widths: (6,) the box.
         rng: numpy Generator (seeded by plan()).
         chart: the planning coordinates (``sampleNear``'s distance is in them).
+        proposal: None, or the stable set's Gaussian (``metric.Proposal``): a
+            ``metric.PROPOSAL_SHARE`` of each batch is drawn from it, the rest uniformly.
     """
 
     def __init__(self, si, checker: Checker, half_widths: np.ndarray, rng: np.random.Generator,
-                 chart: Chart = PLAIN):
+                 chart: Chart = PLAIN, proposal=None):
         super().__init__(si)
         self.checker = checker
         self.chart = chart
         self.h = np.asarray(half_widths, dtype=float)
         self.rng = rng
+        self.proposal = proposal
         self.queue: deque[np.ndarray] = deque()
         #: chart points of the current query (plan() sets them): the query bias
         self.near: list[np.ndarray] = []
@@ -172,12 +177,21 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
                 break
-            A = self.rng.uniform(-self.h, self.h, size=(SAMPLE_BATCH, len(self.h)))
+            A = self._draw(SAMPLE_BATCH)
             self.queue.extend(A[self.checker.check(A)])
         if not self.queue:
             return False
         self.chart.set_state(state, self.queue.popleft())
         return True
+
+    def _draw(self, k: int) -> np.ndarray:
+        """k candidates: uniform in the box, a share of them (at random places) replaced by
+        the proposal's draws."""
+        A = self.rng.uniform(-self.h, self.h, size=(k, len(self.h)))
+        if self.proposal is not None:
+            G = self.proposal.draw(self.rng, int(round(PROPOSAL_SHARE * k)))
+            A[self.rng.choice(k, len(G), replace=False)] = G
+        return A
 
     def _sample_near(self, state, near, distance) -> bool:
         c = self.chart.to_array(near)
