@@ -6,8 +6,8 @@ analysis of equilibrium configurations", IJRR 33(1), 2014.
 The front door: :class:`Rod` and :class:`Equilibrium` (the mechanics), :class:`FreeConf` (the
 validity of a chart point), :func:`load_problem` (a problem file -> a validated Problem) and
 :func:`plan` (a Problem -> a PlanResult, with OMPL), and the errors (all :class:`RodplanError`).
-``FreeConf``, ``load_problem`` and ``plan`` are imported on first use, so ``import rodplan``
-does not load OMPL.
+All of them but the errors are imported on first use, so ``import rodplan`` loads neither
+numba nor OMPL (and the command line can answer Ctrl-C in one line from its first moment).
 """
 
 from .errors import (
@@ -25,15 +25,15 @@ from .errors import (
 from .errors import (
     RodplanError as RodplanError,
 )
-from .mechanics import Equilibrium as Equilibrium
-from .mechanics import Rod as Rod
-from .mechanics.planar import PlanarEquilibrium as PlanarEquilibrium
-from .mechanics.planar import PlanarRod as PlanarRod
 
 __version__ = "0.1.0"
 
 #: name -> (module, attribute) of the exports imported on first use
 _LAZY = {
+    "Equilibrium": ("rodplan.mechanics", "Equilibrium"),
+    "Rod": ("rodplan.mechanics", "Rod"),
+    "PlanarEquilibrium": ("rodplan.mechanics.planar", "PlanarEquilibrium"),
+    "PlanarRod": ("rodplan.mechanics.planar", "PlanarRod"),
     "FreeConf": ("rodplan.freeconf", "FreeConf"),
     "load_problem": ("rodplan.problem", "load_problem"),
     "plan": ("rodplan.planning.solve", "plan"),

@@ -44,10 +44,11 @@ def _terminate(signum, frame) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rodplan`` console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
     if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
     try:
+        # inside the try: the subcommands' imports (numba, OMPL) take a second or more
+        args = build_parser().parse_args(argv)
         requested()  # RODPLAN_THREADS: a bad value is bad input before any work
         return args.run(args)
     except InvalidInputError as e:

@@ -30,9 +30,14 @@ from __future__ import annotations
 import os
 import threading
 
-import numba as nb
-
 from .errors import InvalidInputError
+
+
+def _numba_threads() -> int:
+    """numba's ``NUMBA_NUM_THREADS`` (numba imported here, not when this module is)."""
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 #: the environment variable that sets the thread count
 ENV = "RODPLAN_THREADS"
@@ -50,7 +55,7 @@ def available() -> int:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         cores = os.cpu_count() or 1
-    return max(1, min(cores, int(nb.config.NUMBA_NUM_THREADS)))
+    return max(1, min(cores, int(_numba_threads())))
 
 
 def parse(value: str) -> int:
@@ -62,7 +67,7 @@ def parse(value: str) -> int:
         n = 0
     if n < 1:
         raise InvalidInputError(f"{ENV} must be a positive integer (1 = serial), got {value!r}")
-    return min(n, int(nb.config.NUMBA_NUM_THREADS))
+    return min(n, int(_numba_threads()))
 
 
 def requested() -> int | None:

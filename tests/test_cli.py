@@ -333,3 +333,42 @@ def test_outputs_written_whole_or_not_at_all(tmp_path, monkeypatch):
         export.write_result(out, result2, problem)
     after = {n: (out / n).read_bytes() for n in os.listdir(out)}
     assert after == before  # old files untouched, no temporaries left
+
+
+def _wait_for_library(pid: int, name: str, timeout: float = 60.0) -> None:
+    """Until a shared library whose path contains ``name`` is mapped into process ``pid``."""
+    import time
+
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        with open(f"/proc/{pid}/maps") as fh:
+            if name in fh.read():
+                return
+        time.sleep(0.005)
+    raise AssertionError(f"{name} never loaded")
+
+
+def test_ctrl_c_while_importing_is_one_line(tmp_path):
+    """The console script's own imports load neither numba nor OMPL (the subcommands' imports
+    run inside main's handlers), so a SIGINT while numba is being imported (its llvmlite
+    library just mapped) ends in "rodplan: interrupted" and status 130, no traceback.
+    (A process that CPython ends by re-raising SIGINT after printing the line has status
+    -SIGINT here, 130 in a shell.)"""
+    import signal
+
+    probe = subprocess.run(
+        [sys.executable, "-c", "import sys, rodplan, rodplan.cli; "
+         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'ompl')))"],
+        capture_output=True, text=True, timeout=60)
+    assert probe.returncode == 0 and probe.stdout.strip() == "[]", probe.stderr
+    p = subprocess.Popen([sys.executable, "-m", "rodplan", "plan",
+                          os.path.join(CONFIGS, "far.yaml"), "--out", tmp_path / "out"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_library(p.pid, "llvmlite")
+    finally:
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    assert p.returncode in (130, -signal.SIGINT), err
+    assert err.strip() == "rodplan: interrupted", err
+    assert not (tmp_path / "out").exists()

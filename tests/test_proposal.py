@@ -1,0 +1,101 @@
+"""The milestone sampler's proposal: the Gaussian of the stable samples (planning/metric.py),
+mixed with uniform draws of the box (planning/validity.py, BatchValidStateSampler)."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from rodplan import load_problem
+from rodplan.freeconf import FreeConf
+from rodplan.mechanics import Rod
+from rodplan.planning._ompl import ob
+from rodplan.planning.metric import PROPOSAL_SHARE, Proposal, stable_proposal
+from rodplan.planning.solve import _Run, check_resolution, seed_rngs
+from rodplan.planning.validity import SAMPLE_BATCH, BatchValidStateSampler
+
+CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
+H = np.array([2 * np.pi] * 3 + [100.0] * 3)
+
+
+def test_draws_are_the_gaussian_cut_to_the_box():
+    """In a box far wider than the Gaussian the draws have its mean and covariance; in a box
+    that cuts it, the share kept is the Gaussian's mass in the box (product of erf's for a
+    diagonal covariance), and every draw is inside."""
+    rng = np.random.default_rng(3)
+    L = np.tril(rng.normal(size=(6, 6))) + 3 * np.eye(6)
+    mean = rng.normal(size=6)
+    n = 40_000
+    G = Proposal(mean, L, np.full(6, 1e3)).draw(rng, n)
+    assert len(G) == n
+    C = L @ L.T
+    se = np.sqrt(np.diag(C) / n)
+    assert np.all(np.abs(G.mean(axis=0) - mean) < 4.5 * se)
+    # each entry of the sample covariance has standard error sqrt((C_ii C_jj + C_ij^2) / n)
+    se_c = np.sqrt((np.outer(np.diag(C), np.diag(C)) + C**2) / n)
+    assert np.all(np.abs(np.cov(G.T) - C) < 4.5 * se_c)
+
+    sig = np.array([1.0, 2.0, 0.5, 3.0, 1.5, 1.0])
+    h = np.array([1.0, 3.0, 1.0, 2.0, 4.0, 2.5])
+    P = Proposal(np.zeros(6), np.diag(sig), h)
+    G = P.draw(rng, n)
+    p_in = math.prod(math.erf(hi / (si * math.sqrt(2))) for hi, si in zip(h, sig, strict=True))
+    assert abs(len(G) / n - p_in) < 4.5 * math.sqrt(p_in * (1 - p_in) / n)
+    assert np.all(np.abs(G) <= h)
+
+
+def _sampler(problem_file="far.yaml", metric="stable", proposal=None, seed=0):
+    problem = load_problem(os.path.join(CONFIGS, problem_file))
+    run = _Run(problem, check_resolution(problem, None), seed_rngs(0), None, None, False,
+               "PRM", metric)
+    prop = run.proposal if proposal is None else proposal
+    s = BatchValidStateSampler(run.si, run.checker, problem.half_widths,
+                               np.random.default_rng(seed), run.chart, prop)
+    return s, run, problem
+
+
+def test_the_uniform_share_covers_the_whole_box():
+    """A region that the Gaussian (a narrow one around 0) never reaches gets exactly the
+    uniform share of the draws times its share of the box's volume: f1 > 90, a twentieth of
+    the box, gets (1 - PROPOSAL_SHARE) / 20 of them (binomial bound), and the draws near 0
+    are the Gaussian's."""
+    narrow = Proposal(np.zeros(6), np.diag(H * 0.01), H)
+    s, _, _ = _sampler(proposal=narrow)
+    A = np.vstack([s._draw(SAMPLE_BATCH) for _ in range(300)])
+    n = len(A)
+    expected = (1 - PROPOSAL_SHARE) * (10.0 / 200.0)
+    got = np.mean(A[:, 3] > 90.0)
+    assert abs(got - expected) < 4.5 * math.sqrt(expected * (1 - expected) / n)
+    near0 = np.mean(np.all(np.abs(A) < 0.05 * H, axis=1))
+    # the Gaussian's mass within 5 of its standard deviations on every axis is ~1; the
+    # uniform part adds 0.05^6 of the box
+    assert near0 == pytest.approx(PROPOSAL_SHARE + (1 - PROPOSAL_SHARE) * 0.05**6, abs=0.01)
+
+
+def test_the_learned_proposal_finds_stable_states_often():
+    """For c = (1, 2, 0.6) about 1 % of the paper's box is stable; at least 30 % of the
+    proposal's draws are (measured: about 60 %), by the full verdict."""
+    rod = Rod((1, 2, 0.6), 0.0, 1.0)
+    fc = FreeConf(rod)
+    P = stable_proposal(rod, 2 * np.pi, 100.0)
+    rng = np.random.default_rng(11)
+    G = P.draw(rng, 1000)
+    U = rng.uniform(-H, H, (1000, 6))
+    assert np.all(np.abs(G) <= H)
+    assert fc.check_batch(G)[0].mean() > 0.3
+    assert fc.check_batch(U)[0].mean() < 0.05
+
+
+def test_samples_are_valid_and_the_chart_metric_has_no_proposal():
+    s, run, problem = _sampler()
+    assert run.proposal is not None
+    state = ob.State(run.space)
+    for _ in range(30):
+        assert s.sample(state)
+        r = problem.freeconf.check(run.chart.to_array(state))
+        assert r.ok, r.reason
+    _, plain, _ = _sampler(metric="chart")
+    assert plain.proposal is None
