@@ -13,7 +13,7 @@ from rodplan import load_problem
 from rodplan.freeconf import FreeConf
 from rodplan.mechanics import Rod
 from rodplan.planning._ompl import ob
-from rodplan.planning.metric import PROPOSAL_SHARE, Proposal, stable_proposal
+from rodplan.planning.metric import PROPOSAL_SHARE, Proposal, chart_scale, stable_proposal
 from rodplan.planning.solve import _Run, check_resolution, seed_rngs
 from rodplan.planning.validity import SAMPLE_BATCH, BatchValidStateSampler
 
@@ -21,30 +21,37 @@ CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
 H = np.array([2 * np.pi] * 3 + [100.0] * 3)
 
 
-def test_draws_are_the_gaussian_cut_to_the_box():
-    """In a box far wider than the Gaussian the draws have its mean and covariance; in a box
-    that cuts it, the share kept is the Gaussian's mass in the box (product of erf's for a
-    diagonal covariance), and every draw is inside."""
+def test_draws_are_the_kernels_cut_to_the_box():
+    """One centre: in a box far wider than the kernel the draws have its mean and variances;
+    in a box that cuts it, the share kept is its mass in the box (a product of erf's), every
+    draw inside. Two centres far apart: each gets half of the draws (binomial bound)."""
     rng = np.random.default_rng(3)
-    L = np.tril(rng.normal(size=(6, 6))) + 3 * np.eye(6)
     mean = rng.normal(size=6)
+    sd = np.array([1.0, 2.0, 0.5, 3.0, 1.5, 1.0])
     n = 40_000
-    G = Proposal(mean, L, np.full(6, 1e3)).draw(rng, n)
+    G = Proposal(mean[None, :], sd, np.full(6, 1e3)).draw(rng, n)
     assert len(G) == n
-    C = L @ L.T
-    se = np.sqrt(np.diag(C) / n)
-    assert np.all(np.abs(G.mean(axis=0) - mean) < 4.5 * se)
-    # each entry of the sample covariance has standard error sqrt((C_ii C_jj + C_ij^2) / n)
-    se_c = np.sqrt((np.outer(np.diag(C), np.diag(C)) + C**2) / n)
-    assert np.all(np.abs(np.cov(G.T) - C) < 4.5 * se_c)
+    assert np.all(np.abs(G.mean(axis=0) - mean) < 4.5 * sd / math.sqrt(n))
+    # the sample variance's standard error is sd^2 sqrt(2 / n)
+    assert np.all(np.abs(G.var(axis=0) - sd**2) < 4.5 * sd**2 * math.sqrt(2 / n))
 
-    sig = np.array([1.0, 2.0, 0.5, 3.0, 1.5, 1.0])
     h = np.array([1.0, 3.0, 1.0, 2.0, 4.0, 2.5])
-    P = Proposal(np.zeros(6), np.diag(sig), h)
-    G = P.draw(rng, n)
-    p_in = math.prod(math.erf(hi / (si * math.sqrt(2))) for hi, si in zip(h, sig, strict=True))
+    G = Proposal(np.zeros((1, 6)), sd, h).draw(rng, n)
+    p_in = math.prod(math.erf(hi / (si * math.sqrt(2))) for hi, si in zip(h, sd, strict=True))
     assert abs(len(G) / n - p_in) < 4.5 * math.sqrt(p_in * (1 - p_in) / n)
     assert np.all(np.abs(G) <= h)
+
+    two = Proposal(np.array([[-50.0] + [0] * 5, [50.0] + [0] * 5]), np.ones(6), np.full(6, 100))
+    G = two.draw(rng, n)
+    assert len(G) == n and abs(np.mean(G[:, 0] > 0) - 0.5) < 4.5 * math.sqrt(0.25 / n)
+
+
+def test_added_centres_are_the_samplers_own():
+    P = Proposal(np.zeros((2, 6)), np.ones(6), np.full(6, 10.0))
+    Q = P.copy()
+    Q.add(np.ones((3, 6)))
+    assert len(Q.centres) == 5 and len(P.centres) == 2
+    assert np.all(Q.centres[2:] == 1.0)
 
 
 def _sampler(problem_file="far.yaml", metric="stable", proposal=None, seed=0):
@@ -62,9 +69,9 @@ def test_the_uniform_share_covers_the_whole_box():
     uniform share of the draws times its share of the box's volume: f1 > 90, a twentieth of
     the box, gets (1 - PROPOSAL_SHARE) / 20 of them (binomial bound), and the draws near 0
     are the Gaussian's."""
-    narrow = Proposal(np.zeros(6), np.diag(H * 0.01), H)
+    narrow = Proposal(np.zeros((1, 6)), H * 0.01, H)
     s, _, _ = _sampler(proposal=narrow)
-    A = np.vstack([s._draw(SAMPLE_BATCH) for _ in range(300)])
+    A = np.vstack([s._draw(SAMPLE_BATCH)[0] for _ in range(300)])
     n = len(A)
     expected = (1 - PROPOSAL_SHARE) * (10.0 / 200.0)
     got = np.mean(A[:, 3] > 90.0)
@@ -76,16 +83,16 @@ def test_the_uniform_share_covers_the_whole_box():
 
 
 def test_the_learned_proposal_finds_stable_states_often():
-    """For c = (1, 2, 0.6) about 1 % of the paper's box is stable; at least 30 % of the
-    proposal's draws are (measured: about 60 %), by the full verdict."""
+    """For c = (1, 2, 0.6) about 1 % of the paper's box is stable; at least 40 % of the
+    proposal's draws are (measured: about 70 %), by the full verdict."""
     rod = Rod((1, 2, 0.6), 0.0, 1.0)
     fc = FreeConf(rod)
-    P = stable_proposal(rod, 2 * np.pi, 100.0)
+    P = stable_proposal(rod, 2 * np.pi, 100.0, chart_scale(rod, 2 * np.pi, 100.0))
     rng = np.random.default_rng(11)
     G = P.draw(rng, 1000)
     U = rng.uniform(-H, H, (1000, 6))
     assert np.all(np.abs(G) <= H)
-    assert fc.check_batch(G)[0].mean() > 0.3
+    assert fc.check_batch(G)[0].mean() > 0.4
     assert fc.check_batch(U)[0].mean() < 0.05
 
 
@@ -99,3 +106,20 @@ def test_samples_are_valid_and_the_chart_metric_has_no_proposal():
         assert r.ok, r.reason
     _, plain, _ = _sampler(metric="chart")
     assert plain.proposal is None
+
+
+def test_valid_uniform_candidates_become_centres_and_proposal_draws_do_not():
+    """A proposal of one valid centre with a tiny kernel: all its draws are valid, and none
+    of them (all within 1e-6 of the centre) is added; the uniform candidates that are valid
+    are added, each valid by FREECONF alone."""
+    s, run, problem = _sampler()
+    c = run.proposal.centres[0]
+    assert problem.freeconf.check(c).ok
+    s.proposal = Proposal(c[None, :], np.full(6, 1e-9), problem.half_widths)
+    state = ob.State(run.space)
+    for _ in range(400):
+        assert s.sample(state)
+    added = s.proposal.centres[1:]
+    assert len(added) > 0
+    assert np.all(np.linalg.norm(added - c, axis=1) > 1e-3)
+    assert all(problem.freeconf.check(a).ok for a in added)

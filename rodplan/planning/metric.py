@@ -118,46 +118,61 @@ def _stable_range(stiffness: tuple, length: float, moment_max: float, force_max:
 
 
 class Proposal:
-    """The Gaussian fitted to the stable samples of the box (their mean and covariance), drawn
-    inside the box: the milestone sampler's proposal (``validity.BatchValidStateSampler``).
+    """Milestone candidates near valid states: a kernel density estimate of the free set,
+    Gaussians of standard deviation ``sd`` (per chart coordinate) at ``centres``, drawn inside
+    the box. The valid-state sampler (``validity.BatchValidStateSampler``) draws a share of its
+    candidates from it and adds the valid ones among its uniform candidates as centres.
 
     Why. Only 1.2-4.7 % of the paper's box is stable (c = (1, 2, 0.6) to (2, 1, 1)), so a
-    uniform sampler checks 20-80 states per valid milestone; about 60 % of this Gaussian's
-    draws are stable. Every draw is still checked by FREECONF, and the uniform share keeps
-    every state of the box at a positive density.
+    uniform sampler checks 20-80 states per valid milestone. Started at the metric's stable
+    samples, with sd the tree planners' range / sqrt(6) in y (a draw lands about one range
+    from its centre), about 70 % of the draws are stable. The centres are uniform samples of
+    the stable (then the free) set, so the draws follow its shape, thin far parts included;
+    every draw is still checked by FREECONF, and the uniform share keeps every state of the box
+    at a positive density.
     """
 
-    def __init__(self, mean: np.ndarray, chol: np.ndarray, half_widths: np.ndarray):
-        self.mean = np.asarray(mean, dtype=float)
-        self.chol = np.asarray(chol, dtype=float)
+    def __init__(self, centres: np.ndarray, sd: np.ndarray, half_widths: np.ndarray):
+        self._parts = [np.asarray(centres, dtype=float)]
+        self._centres = self._parts[0]
+        self.sd = np.asarray(sd, dtype=float)
         self.h = np.asarray(half_widths, dtype=float)
 
+    @property
+    def centres(self) -> np.ndarray:
+        if len(self._parts) > 1:
+            self._parts = [np.vstack(self._parts)]
+            self._centres = self._parts[0]
+        return self._centres
+
+    def copy(self) -> Proposal:
+        """The same proposal with centres of its own (``add`` does not touch this one)."""
+        return Proposal(self.centres, self.sd, self.h)
+
+    def add(self, points: np.ndarray) -> None:
+        """More centres (k, 6): valid states drawn uniformly from the box."""
+        if len(points):
+            self._parts.append(np.asarray(points, dtype=float))
+
     def draw(self, rng: np.random.Generator, k: int) -> np.ndarray:
-        """Up to k draws (m, 6) of the Gaussian, those outside the box dropped."""
-        G = self.mean + rng.standard_normal((k, len(self.mean))) @ self.chol.T
+        """Up to k draws (m, 6), those outside the box dropped."""
+        C = self.centres
+        G = C[rng.integers(len(C), size=k)] + rng.standard_normal((k, C.shape[1])) * self.sd
         return G[np.all(np.abs(G) <= self.h, axis=1)]
 
 
-@functools.cache
-def _stable_gaussian(stiffness: tuple, length: float, moment_max: float, force_max: float,
-                     load: tuple = ()) -> tuple | None:
-    S = _stable_samples(stiffness, length, moment_max, force_max, load)
-    if S is None:
-        return None
-    try:
-        chol = np.linalg.cholesky(np.cov(S.T))
-    except np.linalg.LinAlgError:  # degenerate samples: no proposal
-        return None
-    return S.mean(axis=0), chol
-
-
-def stable_proposal(rod: Rod, moment_max: float, force_max: float) -> Proposal | None:
-    """The milestone sampler's :class:`Proposal` for the rod and box (from the same stable
-    samples as the metric), or None (too few stable samples)."""
+def stable_proposal(rod: Rod, moment_max: float, force_max: float, w) -> Proposal | None:
+    """The milestone sampler's :class:`Proposal` for the rod and box, planned in y = w a: the
+    metric's stable samples as centres, sd = tree_range / sqrt(6) in y; None if there are too
+    few stable samples or no tree range."""
     c = tuple(float(x) for x in rod.stiffness)
     load = () if rod.weightless else tuple(rod.load.tolist())
-    g = _stable_gaussian(c, float(rod.length), float(moment_max), float(force_max), load)
-    return None if g is None else Proposal(*g, box_half_widths(moment_max, force_max))
+    S = _stable_samples(c, float(rod.length), float(moment_max), float(force_max), load)
+    r = tree_range(rod, moment_max, force_max, w)
+    if S is None or r is None:
+        return None
+    sd = r / np.sqrt(S.shape[1]) / np.asarray(w, dtype=float)
+    return Proposal(S, sd, box_half_widths(moment_max, force_max))
 
 
 def chart_scale(rod: Rod, moment_max: float, force_max: float,

@@ -219,7 +219,8 @@ class _Run:
                                       self.chart.w)
                            if problem.dim == 6 and metric == "stable" else None)
         #: the milestone sampler's proposal (metric.stable_proposal), with the stable metric
-        self.proposal = (stable_proposal(problem.rod, problem.moment_max, problem.force_max)
+        self.proposal = (stable_proposal(problem.rod, problem.moment_max, problem.force_max,
+                                         self.chart.w)
                          if problem.dim == 6 and metric == "stable" else None)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker, self.chart)

@@ -11,8 +11,8 @@ sampler, all calling :class:`rodplan.freeconf.FreeConf` through one
   parameter, as OMPL's DiscreteMotionValidator reports them. The segment logic, the
   screening of motion points and the default resolution are in :mod:`rodplan.motion`.
 * Valid-state sampling (PRM's roadmap growth, SBL): samples of the box, half of them
-  uniform and half from the stable set's Gaussian (``metric.Proposal``), are checked a batch
-  at a time and handed out one by one; ``sampleNear`` tries growing batches in
+  uniform and half drawn near valid states (``metric.Proposal``), are checked a batch at a
+  time and handed out one by one; ``sampleNear`` tries growing batches in
   the cube of half width ``distance`` around the given state, clipped to the box (as OMPL's
   RealVectorStateSampler does).
 
@@ -145,8 +145,9 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         half_widths: (6,) the box.
         rng: numpy Generator (seeded by plan()).
         chart: the planning coordinates (``sampleNear``'s distance is in them).
-        proposal: None, or the stable set's Gaussian (``metric.Proposal``): a
-            ``metric.PROPOSAL_SHARE`` of each batch is drawn from it, the rest uniformly.
+        proposal: None, or the free set's kernel density estimate (``metric.Proposal``): a
+            ``metric.PROPOSAL_SHARE`` of each batch is drawn from it, the rest uniformly, and
+            the valid uniform ones become its centres (in this sampler's copy).
     """
 
     def __init__(self, si, checker: Checker, half_widths: np.ndarray, rng: np.random.Generator,
@@ -156,7 +157,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         self.chart = chart
         self.h = np.asarray(half_widths, dtype=float)
         self.rng = rng
-        self.proposal = proposal
+        self.proposal = None if proposal is None else proposal.copy()
         self.queue: deque[np.ndarray] = deque()
         #: chart points of the current query (plan() sets them): the query bias
         self.near: list[np.ndarray] = []
@@ -177,21 +178,27 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
                 break
-            A = self._draw(SAMPLE_BATCH)
-            self.queue.extend(A[self.checker.check(A)])
+            A, uniform = self._draw(SAMPLE_BATCH)
+            ok = self.checker.check(A)
+            self.queue.extend(A[ok])
+            if self.proposal is not None:
+                self.proposal.add(A[ok & uniform])
         if not self.queue:
             return False
         self.chart.set_state(state, self.queue.popleft())
         return True
 
-    def _draw(self, k: int) -> np.ndarray:
-        """k candidates: uniform in the box, a share of them (at random places) replaced by
-        the proposal's draws."""
+    def _draw(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """k candidates and which of them are uniform: uniform in the box, a share of them
+        (at random places) replaced by the proposal's draws."""
         A = self.rng.uniform(-self.h, self.h, size=(k, len(self.h)))
+        uniform = np.ones(k, dtype=bool)
         if self.proposal is not None:
             G = self.proposal.draw(self.rng, int(round(PROPOSAL_SHARE * k)))
-            A[self.rng.choice(k, len(G), replace=False)] = G
-        return A
+            idx = self.rng.choice(k, len(G), replace=False)
+            A[idx] = G
+            uniform[idx] = False
+        return A, uniform
 
     def _sample_near(self, state, near, distance) -> bool:
         c = self.chart.to_array(near)
