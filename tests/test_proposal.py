@@ -123,3 +123,23 @@ def test_valid_uniform_candidates_become_centres_and_proposal_draws_do_not():
     assert len(added) > 0
     assert np.all(np.linalg.norm(added - c, axis=1) > 1e-3)
     assert all(problem.freeconf.check(a).ok for a in added)
+
+
+def test_query_bias_samples_become_centres():
+    """With a query, every QUERY_SHARE-th sample is drawn in a cube around its start or goal;
+    those samples become centres too (inside the cube, valid)."""
+    from rodplan.planning.validity import QUERY_SHARE
+
+    s, run, problem = _sampler()
+    s.near = [problem.start, problem.goal]
+    n0 = len(s.proposal.centres)
+    state = ob.State(run.space)
+    sampled = []
+    for _ in range(6 * QUERY_SHARE):
+        assert s.sample(state)
+        sampled.append(run.chart.to_array(state))
+    added = s.proposal.centres[n0:]
+    in_cube = [min(np.max(np.abs(a - q) * run.chart.w) for q in s.near) <= s.reach * (1 + 1e-12)
+               for a in added]
+    assert sum(in_cube) == 6  # one per QUERY_SHARE-th sample
+    assert all(problem.freeconf.check(a).ok for a in added)

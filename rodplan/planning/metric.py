@@ -121,7 +121,9 @@ class Proposal:
     """Milestone candidates near valid states: a kernel density estimate of the free set,
     Gaussians of standard deviation ``sd`` (per chart coordinate) at ``centres``, drawn inside
     the box. The valid-state sampler (``validity.BatchValidStateSampler``) draws a share of its
-    candidates from it and adds the valid ones among its uniform candidates as centres.
+    candidates from it and adds the valid ones among its uniform candidates as centres, and
+    its samples near the query's start and goal (the query bias), so that draws around these
+    lead out of a thin part of the free set towards the rest.
 
     Why. Only 1.2-4.7 % of the paper's box is stable (c = (1, 2, 0.6) to (2, 1, 1)), so a
     uniform sampler checks 20-80 states per valid milestone. Started at the metric's stable

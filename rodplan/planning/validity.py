@@ -146,8 +146,9 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         rng: numpy Generator (seeded by plan()).
         chart: the planning coordinates (``sampleNear``'s distance is in them).
         proposal: None, or the free set's kernel density estimate (``metric.Proposal``): a
-            ``metric.PROPOSAL_SHARE`` of each batch is drawn from it, the rest uniformly, and
-            the valid uniform ones become its centres (in this sampler's copy).
+            ``metric.PROPOSAL_SHARE`` of each batch is drawn from it, the rest uniformly; the
+            valid uniform ones and the query bias's samples become its centres (in this
+            sampler's copy), its own draws do not.
     """
 
     def __init__(self, si, checker: Checker, half_widths: np.ndarray, rng: np.random.Generator,
@@ -174,6 +175,9 @@ class BatchValidStateSampler(ob.ValidStateSampler):
             # state, so a chain of them can lead out of a thin part of the stable set
             reach = self.reach * 2.0 ** (-4.0 * self.rng.random())
             if self._sample_near(state, self._work, reach):
+                if self.proposal is not None:
+                    # a centre too: the proposal's draws around it lead farther out
+                    self.proposal.add(self.chart.to_array(state)[None, :])
                 return True
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
