@@ -50,8 +50,15 @@ RANGE_STABLE = 0.5
 #: keep OMPL's: EST 7 and 6 of 8, BiEST 8 and 4; LazyPRM's range is the radius within which its
 #: milestones are joined, and at the learned one it solved none of 20 problems it solves
 RANGE_PLANNERS = frozenset({"RRTConnect", "RRT", "RRTstar", "KPIECE1", "SBL"})
-#: share of the valid-state sampler's draws taken from the stable set's Gaussian
-#: (:func:`stable_proposal`); the rest are uniform in the box
+#: share of the valid-state sampler's draws taken from the proposal (:class:`Proposal`); the
+#: rest are uniform in the box. Used for the planners that check a milestone's edges before
+#: joining them (PRM, PRMstar, SBL, ...), not for the lazy ones (``registry.VALID_MILESTONES``):
+#: LazyPRM joins each milestone to its 5 nearest by unchecked edges, and where milestones
+#: cluster (around the query's ends and the proposal's centres) that graph splits into
+#: components no path crosses (c1,2,0.6-far-clutter-r0.02-A p01: 2,213 milestones in two
+#: components after 10 s, against 21 in one, solved in 0.73 s, with uniform milestones).
+#: Paired runs on the 20 hardest A classes (10 s of CPU; old and new side by side): PRM
+#: solved 391 and 390 of 400 with and without it, LazyPRM 386 and 391
 PROPOSAL_SHARE = 0.5
 
 
