@@ -54,10 +54,10 @@ def test_added_centres_are_the_samplers_own():
     assert np.all(Q.centres[2:] == 1.0)
 
 
-def _sampler(problem_file="far.yaml", metric="stable", proposal=None, seed=0, planner="PRM"):
+def _sampler(problem_file="far.yaml", metric="stable", proposal=None, seed=0):
     problem = load_problem(os.path.join(CONFIGS, problem_file))
     run = _Run(problem, check_resolution(problem, None), seed_rngs(0), None, None, False,
-               planner, metric)
+               "PRM", metric)
     prop = run.proposal if proposal is None else proposal
     s = BatchValidStateSampler(run.si, run.checker, problem.half_widths,
                                np.random.default_rng(seed), run.chart, prop)
@@ -96,7 +96,7 @@ def test_the_learned_proposal_finds_stable_states_often():
     assert fc.check_batch(U)[0].mean() < 0.05
 
 
-def test_samples_are_valid_and_the_chart_metric_and_lazy_planners_have_no_proposal():
+def test_samples_are_valid_and_the_chart_metric_has_no_proposal():
     s, run, problem = _sampler()
     assert run.proposal is not None
     state = ob.State(run.space)
@@ -106,9 +106,6 @@ def test_samples_are_valid_and_the_chart_metric_and_lazy_planners_have_no_propos
         assert r.ok, r.reason
     _, plain, _ = _sampler(metric="chart")
     assert plain.proposal is None
-    for name in ("LazyPRM", "LazyPRMstar"):
-        assert _sampler(planner=name)[1].proposal is None
-    assert _sampler(planner="PRMstar")[1].proposal is not None
 
 
 def test_valid_uniform_candidates_become_centres_and_proposal_draws_do_not():

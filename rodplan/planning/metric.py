@@ -51,14 +51,10 @@ RANGE_STABLE = 0.5
 #: milestones are joined, and at the learned one it solved none of 20 problems it solves
 RANGE_PLANNERS = frozenset({"RRTConnect", "RRT", "RRTstar", "KPIECE1", "SBL"})
 #: share of the valid-state sampler's draws taken from the proposal (:class:`Proposal`); the
-#: rest are uniform in the box. Used for the planners that check a milestone's edges before
-#: joining them (PRM, PRMstar, SBL, ...), not for the lazy ones (``registry.VALID_MILESTONES``):
-#: LazyPRM joins each milestone to its 5 nearest by unchecked edges, and where milestones
-#: cluster (around the query's ends and the proposal's centres) that graph splits into
-#: components no path crosses (c1,2,0.6-far-clutter-r0.02-A p01: 2,213 milestones in two
-#: components after 10 s, against 21 in one, solved in 0.73 s, with uniform milestones).
-#: Paired runs on the 20 hardest A classes (10 s of CPU; old and new side by side): PRM
-#: solved 391 and 390 of 400 with and without it, LazyPRM 386 and 391
+#: rest are uniform in the box. Paired runs on the 20 hardest A classes (10 s of CPU, the
+#: previous code side by side): PRM solved 393 of 400 with it and 391 without, LazyPRM 390
+#: and 390, median CPU 0.187 and 0.210 s, 0.112 and 0.144 s. (One Gaussian fitted to the
+#: stable samples instead: LazyPRM 386 and 391, as its milestones missed the thin far parts)
 PROPOSAL_SHARE = 0.5
 
 

@@ -218,14 +218,10 @@ class _Run:
         self.tree_range = (tree_range(problem.rod, problem.moment_max, problem.force_max,
                                       self.chart.w)
                            if problem.dim == 6 and metric == "stable" else None)
-        #: the milestone sampler's proposal (metric.stable_proposal), with the stable metric,
-        #: for the planners that check their milestones' edges before they join them (not
-        #: the lazy ones: their unchecked nearest-neighbour graph splits where the
-        #: proposal's milestones cluster, metric.PROPOSAL_SHARE)
+        #: the milestone sampler's proposal (metric.stable_proposal), with the stable metric
         self.proposal = (stable_proposal(problem.rod, problem.moment_max, problem.force_max,
                                          self.chart.w)
-                         if problem.dim == 6 and metric == "stable"
-                         and planner_name not in VALID_MILESTONES else None)
+                         if problem.dim == 6 and metric == "stable" else None)
         self.si = ob.SpaceInformation(self.space)
         self.validity = StateValidity(self.si, self.checker, self.chart)
         self.local_connection = problem.local_connection
