@@ -52,9 +52,9 @@ RANGE_STABLE = 0.5
 RANGE_PLANNERS = frozenset({"RRTConnect", "RRT", "RRTstar", "KPIECE1", "SBL"})
 #: share of the valid-state sampler's draws taken from the proposal (:class:`Proposal`); the
 #: rest are uniform in the box. Paired runs on the 20 hardest A classes (10 s of CPU, the
-#: previous code side by side): PRM solved 393 of 400 with it and 391 without, LazyPRM 390
-#: and 390, median CPU 0.187 and 0.210 s, 0.112 and 0.144 s. (One Gaussian fitted to the
-#: stable samples instead: LazyPRM 386 and 391, as its milestones missed the thin far parts)
+#: previous code side by side; solved within the limit): PRM 392 of 400 with it and 390
+#: without, LazyPRM 390 and 390, median CPU 0.187 and 0.210 s, 0.112 and 0.144 s. (One
+#: Gaussian fitted to the stable samples instead: LazyPRM 386 and 390, PRM 391 and 390)
 PROPOSAL_SHARE = 0.5
 
 
