@@ -143,3 +143,18 @@ def test_query_bias_samples_become_centres():
                for a in added]
     assert sum(in_cube) == 6  # one per QUERY_SHARE-th sample
     assert all(problem.freeconf.check(a).ok for a in added)
+
+
+def test_bench_script_runs(capsys):
+    """scripts/bench_proposal.py: one row per kind, the proposal's valid share the larger."""
+    import importlib.util
+
+    path = os.path.join(os.path.dirname(__file__), "..", "scripts", "bench_proposal.py")
+    spec = importlib.util.spec_from_file_location("bench_proposal", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(["--candidates", "256", "--stiffness", "1,2,0.6"])
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()[1:]]
+    share = {r[1]: float(r[2].rstrip("%")) for r in rows}
+    assert set(share) == {"uniform", "proposal"}
+    assert share["proposal"] > 10 * share["uniform"]
