@@ -128,10 +128,11 @@ class Proposal:
     its samples near the query's start and goal (the query bias), so that draws around these
     lead out of a thin part of the free set towards the rest.
 
-    Why. Only 1.2-4.7 % of the paper's box is stable (c = (1, 2, 0.6) to (2, 1, 1)), so a
-    uniform sampler checks 20-80 states per valid milestone. Started at the metric's stable
-    samples, with sd the tree planners' range / sqrt(6) in y (a draw lands about one range
-    from its centre), about 70 % of the draws are stable. The centres are uniform samples of
+    Why. Only 1.3-5.5 % of the paper's box is stable (c = (1, 2, 0.6) to (2, 1, 1);
+    ``scripts/bench_proposal.py``), so a uniform sampler checks 20-80 states per valid
+    milestone. Started at the metric's stable samples, with sd the tree planners' range /
+    sqrt(6) in y (a draw lands about one range from its centre), 60-80 % of the draws are
+    stable. The centres are uniform samples of
     the stable (then the free) set, so the draws follow its shape, thin far parts included;
     every draw is still checked by FREECONF, and the uniform share keeps every state of the box
     at a positive density.
@@ -155,7 +156,7 @@ class Proposal:
         return Proposal(self.centres, self.sd, self.h)
 
     def add(self, points: np.ndarray) -> None:
-        """More centres (k, 6): valid states drawn uniformly from the box."""
+        """More centres (k, 6): valid states drawn uniformly from the box, or by the query bias."""
         if len(points):
             self._parts.append(np.asarray(points, dtype=float))
 
