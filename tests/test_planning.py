@@ -204,9 +204,12 @@ def test_same_seed_same_path(far):
 
 
 def test_simplification_keeps_straight_lines(far):
-    r = plan(far, planner="PRM", time_limit=5.0, seed=2, simplify=True)
-    raw = plan(far, planner="PRM", time_limit=5.0, seed=2, simplify=False)
+    # RRTConnect: one thread and the seed make its raw path the same in both runs (PRM grows
+    # its roadmap in time slices, so two runs of one seed can find different paths)
+    r = plan(far, planner="RRTConnect", time_limit=5.0, seed=2, simplify=True)
+    raw = plan(far, planner="RRTConnect", time_limit=5.0, seed=2, simplify=False)
     _assert_path(far, r)
+    assert r.simplified
     assert r.path_length_a <= raw.path_length_a * (1 + 1e-9)
     # the dense path is the vertices joined by the motion checker's points, refined until
     # dense in the gripper's space too
