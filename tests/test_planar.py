@@ -393,3 +393,34 @@ def test_bad_planar_input_in_a_fresh_process(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip() == ("rodplan: start: a planar rod's chart point must be 3 numbers "
                                 "[m, f1, f2], got [0, 0, 1.0, 0, 0, 0]")
+
+
+def test_equilibria_at_refuses_a_newton_step_whose_integration_fails(monkeypatch):
+    """A damped Newton step can leap to a point the integration cannot finish (found by the
+    README's unseeded call: a = (-1.0, 6.2e6, -1181)); that step is refused as an unstable one
+    is: with every third candidate replaced by that point, the search still ends and returns
+    stable equilibria with the tip."""
+    from rodplan.errors import IntegrationError
+    from rodplan.mechanics import planar
+
+    rod = PlanarRod(stiffness=1.0)
+    far = np.array([-1.0031597142915671, 6151215.893463553, -1180.5121403646622])
+    with pytest.raises(IntegrationError):
+        rod.is_stable(far)
+    assert planar._stable_iterate(rod, far) is False
+    real = planar._stable_iterate
+    calls = []
+
+    def every_third_leaps(r, a):
+        calls.append(1)
+        return real(r, far) if len(calls) % 3 == 1 else real(r, a)
+
+    monkeypatch.setattr(planar, "_stable_iterate", every_third_leaps)
+    b = np.array([0.8, 0.0, 0.0])
+    E = rod.equilibria_at(b, count=2, rng=0)
+    assert len(calls) > 3 and len(E) >= 1
+    for a in E:
+        e = rod.equilibrium(a)
+        r = e.tip - b
+        r[2] = np.angle(np.exp(1j * r[2]))
+        assert e.stable and np.abs(r).max() < 1e-8

@@ -270,14 +270,25 @@ def _tip_residual(q: np.ndarray, target: np.ndarray) -> np.ndarray:
     return r
 
 
+def _stable_iterate(rod: PlanarRod, a: np.ndarray) -> bool:
+    """Is a Newton iterate usable: stable, and integrable at all (a damped step can leap to
+    forces of 1e6 and more, where the integration fails; such a step is refused as an
+    unstable one is)."""
+    try:
+        return bool(rod.is_stable(a))
+    except IntegrationError:
+        return False
+
+
 def planar_equilibria_at(rod: PlanarRod, tip, count: int = 8, rng=None, starts: int = 200,
                          max_iter: int = 60, tip_tol: float = 1e-9) -> np.ndarray:
     """Distinct stable equilibria whose tip is ``tip`` = (x, y, theta): a (k, 3) array.
 
     Damped Newton steps on tip(a) = b with d tip / d a, from stable starts drawn in the box
     |m| <= 2 pi c / L, |f| <= 100 c / L^2; a step is accepted only if the residual falls and
-    the new point is stable, so every iterate stays in the stable set (as for the 3-D rod's
-    ``equilibria_at``). Solutions closer than 1e-6 (relative) are merged.
+    the new point is stable (a point whose integration fails counts as not stable), so every
+    iterate stays in the stable set (as for the 3-D rod's ``equilibria_at``). Solutions closer
+    than 1e-6 (relative) are merged.
     """
     target = np.asarray(tip, float).reshape(3)
     rng = np.random.default_rng(rng)
@@ -296,7 +307,7 @@ def planar_equilibria_at(rod: PlanarRod, tip, count: int = 8, rng=None, starts: 
             H = D.T @ D
             step = -np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), D.T @ r)
             a_new = a + step
-            if rod.is_stable(a_new):
+            if _stable_iterate(rod, a_new):
                 q_new, D_new = rod._tip_and_jacobian(a_new)
                 r_new = _tip_residual(q_new, target)
                 if np.linalg.norm(r_new) < np.linalg.norm(r):
