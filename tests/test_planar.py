@@ -397,16 +397,22 @@ def test_bad_planar_input_in_a_fresh_process(tmp_path):
 
 def test_equilibria_at_refuses_a_newton_step_whose_integration_fails(monkeypatch):
     """A damped Newton step can leap to a point the integration cannot finish (found by the
-    README's unseeded call: a = (-1.0, 6.2e6, -1181)); that step is refused as an unstable one
-    is: with every third candidate replaced by that point, the search still ends and returns
-    stable equilibria with the tip."""
+    README's unseeded call in a fresh-check: a = (-1.0, 6.2e6, -1181)); that step is refused as
+    an unstable one is: with every third candidate replaced by that point (whose integration is
+    made to fail), the search still ends and returns stable equilibria with the tip."""
     from rodplan.errors import IntegrationError
     from rodplan.mechanics import planar
 
     rod = PlanarRod(stiffness=1.0)
     far = np.array([-1.0031597142915671, 6151215.893463553, -1180.5121403646622])
-    with pytest.raises(IntegrationError):
-        rod.is_stable(far)
+    is_stable = rod.is_stable
+
+    def fails_far(a):  # whether the integration fails there depends on the build: make it
+        if np.array_equal(np.asarray(a, dtype=float), far):
+            raise IntegrationError(f"integration failed for a = {far.tolist()}")
+        return is_stable(a)
+
+    monkeypatch.setattr(rod, "is_stable", fails_far)
     assert planar._stable_iterate(rod, far) is False
     real = planar._stable_iterate
     calls = []
