@@ -139,17 +139,9 @@ class Proposal:
     """
 
     def __init__(self, centres: np.ndarray, sd: np.ndarray, half_widths: np.ndarray):
-        self._parts = [np.asarray(centres, dtype=float)]
-        self._centres = self._parts[0]
+        self.centres = np.asarray(centres, dtype=float)
         self.sd = np.asarray(sd, dtype=float)
         self.h = np.asarray(half_widths, dtype=float)
-
-    @property
-    def centres(self) -> np.ndarray:
-        if len(self._parts) > 1:
-            self._parts = [np.vstack(self._parts)]
-            self._centres = self._parts[0]
-        return self._centres
 
     def copy(self) -> Proposal:
         """The same proposal with centres of its own (``add`` does not touch this one)."""
@@ -157,8 +149,8 @@ class Proposal:
 
     def add(self, points: np.ndarray) -> None:
         """More centres (k, 6): valid states drawn uniformly from the box, or by the query bias."""
-        if len(points):
-            self._parts.append(np.asarray(points, dtype=float))
+        if len(points):  # at most once per batch of candidates
+            self.centres = np.vstack([self.centres, points])
 
     def draw(self, rng: np.random.Generator, k: int) -> np.ndarray:
         """Up to k draws (m, 6), those outside the box dropped."""
@@ -167,13 +159,19 @@ class Proposal:
         return G[np.all(np.abs(G) <= self.h, axis=1)]
 
 
+def _key(rod: Rod, moment_max: float, force_max: float) -> tuple:
+    """The arguments of the cached functions above for a rod and box: (stiffness, length,
+    moment_max, force_max, load), load the base-frame weight with weight, else ()."""
+    load = () if rod.weightless else tuple(rod.load.tolist())
+    return (tuple(float(x) for x in rod.stiffness), float(rod.length), float(moment_max),
+            float(force_max), load)
+
+
 def stable_proposal(rod: Rod, moment_max: float, force_max: float, w) -> Proposal | None:
     """The milestone sampler's :class:`Proposal` for the rod and box, planned in y = w a: the
     metric's stable samples as centres, sd = tree_range / sqrt(6) in y; None if there are too
     few stable samples or no tree range."""
-    c = tuple(float(x) for x in rod.stiffness)
-    load = () if rod.weightless else tuple(rod.load.tolist())
-    S = _stable_samples(c, float(rod.length), float(moment_max), float(force_max), load)
+    S = _stable_samples(*_key(rod, moment_max, force_max))
     r = tree_range(rod, moment_max, force_max, w)
     if S is None or r is None:
         return None
@@ -188,18 +186,13 @@ def chart_scale(rod: Rod, moment_max: float, force_max: float,
         return np.ones(6)
     if metric != "stable":
         raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
-    c = tuple(float(x) for x in rod.stiffness)
-    load = () if rod.weightless else tuple(rod.load.tolist())  # with weight: its base-frame load
-    return np.array(_stable_scale(c, float(rod.length), float(moment_max), float(force_max),
-                                  load))
+    return np.array(_stable_scale(*_key(rod, moment_max, force_max)))
 
 
 def tree_range(rod: Rod, moment_max: float, force_max: float, w) -> float | None:
     """The tree planners' range in y = w a (module docstring), or None (too few stable
     samples, or none of the ladder's distances is short enough)."""
-    c = tuple(float(x) for x in rod.stiffness)
-    load = () if rod.weightless else tuple(rod.load.tolist())
-    return _stable_range(c, float(rod.length), float(moment_max), float(force_max), load,
+    return _stable_range(*_key(rod, moment_max, force_max),
                          tuple(float(x) for x in np.asarray(w, dtype=float)))
 
 
