@@ -125,6 +125,7 @@ def summary(result, problem=None) -> dict:
         "retries": int(getattr(result, "retries", 0)),
         "escapes": [{k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in e.items()}
                     for e in getattr(result, "escapes", [])],
+        "bridges": getattr(result, "bridges", None),
         "state_checks": int(result.checks),
         "state_checks_per_s": result.checks_per_second,
         "motion_checks": int(result.motions),

@@ -87,6 +87,10 @@ def main(argv=None) -> None:
           f"motion checks {c.motions} ({c.valid_motions} valid)")
     for e in run.escapes:  # the planner's start or goal is then the escape's end
         print(solve.describe_escape(e))
+    if run.bridge is not None:
+        b = run.bridge
+        print(f"component bridges (planning/bridge.py): {b.looks} looks at the graph, "
+              f"{b.lines} lines checked, {b.bridges} valid")
     if B_EDGES:
         T = np.array([b[0] for b in B_EDGES])
         print(f"B edges: {len(T)}, {T.sum():.2f} s in all, median {np.median(T):.3f} s; "

@@ -45,8 +45,10 @@ from ..motion import LOCAL_CONNECTIONS, Checker, densify
 from ..problem import Problem
 from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
+from . import bridge
 from ._ompl import ob, og, ou
 from .bconnection import set_b_planner
+from .bridge import BRIDGE_PLANNERS, CHECKED_PLANNERS, Bridge
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
@@ -143,6 +145,8 @@ class PlanResult:
             times and counts above are the sums over all attempts, ``resolution`` the last).
         escapes: the figures of each cornered start or goal of the last attempt (:mod:`.escape`):
             {end, used, openness, exit_openness, vertices, distance, seconds}.
+        bridges: the roadmap planners' component bridges in the last attempt (:mod:`.bridge`):
+            {looks, lines, valid}, or None where there are none (other planners, B).
     """
 
     solved: bool
@@ -177,6 +181,7 @@ class PlanResult:
     recheck_failed: bool = False
     retries: int = 0
     escapes: list = field(default_factory=list)
+    bridges: dict | None = None
 
     @property
     def checks_per_second(self) -> float:
@@ -241,10 +246,16 @@ class _Run:
         self.query: list[np.ndarray] = []
         self._goals = []
 
+        #: the roadmap planners' component bridges (bridge.py), with local connection A
+        self.bridge = (Bridge(self.checker, self.chart, self.si, rng, self.query)
+                       if planner_name in BRIDGE_PLANNERS and self.local_connection == "A"
+                       and problem.dim == 6 and bridge.BRIDGE_PAIRS > 0 else None)
+
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart,
                                        self.proposal)
             s.near = self.query
+            s.bridge = self.bridge
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
 
@@ -390,14 +401,24 @@ class _Run:
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds, clock, wall_s)
         level = ou.getLogLevel()  # a callback's error silences OMPL (validity._guarded)
+        bridges = self.bridge if planner_name in BRIDGE_PLANNERS else None
+        checked = planner_name in CHECKED_PLANNERS
+        if bridges is not None and checked and self.roadmap_planner is not None:
+            bridges = None  # its graph's stored edges were never seen by the motion validator
         try:
             planner.setup()
+            if bridges is not None:
+                bridges.start(planner, checked)
+                self.motion.on_valid = bridges.checked.add if checked else None
             status = planner.solve(ptc)
         except RodplanError:
             raise
         except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
             raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         finally:
+            if bridges is not None:
+                bridges.stop()
+                self.motion.on_valid = None
             self.checker.on_batch = self._on_batch
             ou.setLogLevel(level)
         self.checker.on_error = None
@@ -594,6 +615,8 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
     result.checks, result.check_s = run.checker.checks, run.checker.seconds
     result.motions = run.checker.motions
     result.escapes = run.escapes
+    if run.bridge is not None:
+        result.bridges = run.bridge.figures()
     if not raw:
         return result
 

@@ -46,6 +46,8 @@ __all__ = ["DEFAULT_RESOLUTION", "DEFAULT_STRIDE", "MOTION_EMA", "MOTION_SCREEN_
            "BatchValidStateSampler", "Checker", "LocalMotion", "StateValidity",
            "StraightLineMotion", "ValidUniformStateSampler", "default_resolution"]
 
+#: OMPL's test of a partly valid motion (lastValid.second > epsilon: its valid part is used)
+EPSILON = float(np.finfo(float).eps)
 #: uniform samples checked per batch by the valid-state sampler
 SAMPLE_BATCH = 128
 #: batches tried before ``sample`` gives up (OMPL's UniformValidStateSampler tries 100 states)
@@ -112,16 +114,27 @@ class LocalMotion(ob.MotionValidator):
         self.chart = chart
         #: None, or the edges known valid for this problem (``roadmap.Known``)
         self.known = None
+        #: None, or called with the ends (a1, a2) of every valid motion, and of the valid part
+        #: of a motion whose last valid state OMPL asked for (``bridge.CheckedGraph``)
+        self.on_valid = None
 
     def _check(self, s1, s2, last_valid) -> bool:
         a1, a2 = self.chart.to_array(s1), self.chart.to_array(s2)
         if self.known is not None and self.known.motion(a1, a2):
-            return True
-        ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
-                                                 last_valid is not None)
-        if not ok and last_valid is not None:
+            ok = True
+        else:
+            ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
+                                                     last_valid is not None)
+        if ok:
+            if self.on_valid is not None:
+                self.on_valid(a1, a2)
+        elif last_valid is not None:
             if last_valid.first is not None:
                 self.chart.set_state(last_valid.first, last)
+                if self.on_valid is not None and t > EPSILON:
+                    # PRM keeps the valid part as an edge (its roadmap expansion's bounces,
+                    # OMPL's randomBounceMotion): to the state as OMPL now holds it
+                    self.on_valid(a1, self.chart.to_array(last_valid.first))
             last_valid.second = t
         return ok
 
@@ -163,11 +176,17 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         #: chart points of the current query (plan() sets them): the query bias
         self.near: list[np.ndarray] = []
         self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
+        #: None, or the lazy roadmap's component bridges (``bridge.Bridge``)
+        self.bridge = None
         self._count = 0
         self._work = ob.State(si.getStateSpace())
 
     def _sample(self, state) -> bool:
         self._count += 1
+        if self.bridge is not None:
+            P = self.bridge.points()
+            if P is not None:  # handed out next, in order, before the checked batch's rest
+                self.queue.extendleft(P[::-1])
         if self.near and QUERY_SHARE and self._count % QUERY_SHARE == 0:
             a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
             self.chart.set_state(self._work, a)
