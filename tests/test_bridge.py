@@ -183,3 +183,25 @@ def test_lazy_prm_with_bridges_solves_a_split_roadmap():
     assert made and made[0].bridges >= 1 and BRIDGE_PAIRS > 0
     ok, _ = problem.freeconf.check_batch(r.path)
     assert ok.all()
+
+
+def test_thinned_chain_keeps_the_spacing_and_the_last_point():
+    """A line's points thinned to the milestones' spacing: a subset in order, the last point
+    kept, consecutive ones (and the line's end) at most the spacing apart in y (or one step
+    of the line, where the spacing is finer), and about as few as that allows."""
+    chart = Chart(2 * np.pi, 100.0, scale=np.array([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
+    bridge = Bridge(None, chart, None, np.random.default_rng(0), [])
+    a0, a1 = np.zeros(6), np.array([1.0, -2.0, 0.5, 10.0, 3.0, -4.0])
+    n = 97
+    t = np.arange(1, n + 1)[:, None] / n
+    line = a0 + t * (a1 - a0)
+    P = line[:-1]  # the tested points without the end, as _bridges hands them
+    step = np.linalg.norm((P[1] - P[0]) * chart.w)
+    for spacing in (0.0, 0.5 * step, 3.3 * step, 10 * step, 1e9):
+        Q = bridge._thin(P, spacing)
+        idx = [int(np.flatnonzero(np.all(P == q, axis=1))[0]) for q in Q]
+        assert idx == sorted(idx) and idx[-1] == len(P) - 1
+        gaps = np.linalg.norm(np.diff(np.vstack([a0, Q, a1]) * chart.w, axis=0), axis=1)
+        assert np.all(gaps <= max(spacing, step) * (1 + 1e-9))
+        # at most twice the fewest that keep the gaps (a whole number of steps apart)
+        assert len(Q) <= 2 * np.ceil(len(P) * step / max(spacing, step)) + 1

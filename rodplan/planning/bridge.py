@@ -46,8 +46,11 @@ from .space import Chart
 #: the planners bridged, and those whose components come from their valid motions
 BRIDGE_PLANNERS = frozenset({"LazyPRM", "LazyPRMstar", "PRM", "PRMstar"})
 CHECKED_PLANNERS = frozenset({"PRM", "PRMstar"})
-#: milestones handed out before the first look
+#: milestones handed out before the first look: the lazy planners, and PRM and PRMstar (whose
+#: milestones cost 10 checked edges each: on the hard classes 30-300 of them in 10 s, most
+#: from their roadmap expansion, a few dozen from the sampler)
 BRIDGE_FIRST = 256
+BRIDGE_FIRST_CHECKED = 8
 #: a look once the milestones handed out have grown by this factor since the last
 BRIDGE_GROWTH = 1.5
 #: closest pairs tried per look from each of the start's and the goal's components
@@ -140,7 +143,7 @@ class Bridge:
         self.planner = planner
         self.checked = CheckedGraph() if checked else None
         self._n = 0
-        self._next = BRIDGE_FIRST
+        self._next = BRIDGE_FIRST_CHECKED if checked else BRIDGE_FIRST
 
     def stop(self) -> None:
         self.planner = None
@@ -171,7 +174,21 @@ class Bridge:
         for end in (s, g):
             inside = lab == lab[end]
             out.extend(self._bridges(A, Y, np.flatnonzero(inside), np.flatnonzero(~inside)))
-        return np.vstack(out) if out else None
+        if not out:
+            return None
+        # as far apart as the milestones are (median distance to the nearest, in y): a chain
+        # the planner's nearest neighbours join, no denser than needed
+        spacing = float(np.median(cKDTree(Y).query(Y, k=2)[0][:, 1])) if len(Y) > 2 else 0.0
+        return np.vstack([self._thin(P, spacing) for P in out])
+
+    def _thin(self, P: np.ndarray, spacing: float) -> np.ndarray:
+        """Every m-th of a line's tested points P (k, 6; the line's end is the k+1-th), m the
+        most that keeps consecutive ones (and the last and the end) at most ``spacing`` apart
+        in y, at least 1; the last point is always kept."""
+        step = float(np.linalg.norm((P[1] - P[0]) * self.chart.w)) if len(P) > 1 else 0.0
+        m = max(1, int(spacing / step)) if step > 0 else 1
+        keep = np.arange(len(P) - 1, -1, -m)[::-1]  # from the end, so the end's gap is one step
+        return P[keep]
 
     def _planner_graph(self):
         """(vertices (n, 6), component labels, start, goal) of the planner's graph, or None."""
