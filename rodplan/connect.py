@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import IntegrationError, InvalidInputError
 from .lie import body_residual, hat3, line_coordinates, se3_inverse
 from .mechanics import Rod
 from .tolerances import (
@@ -107,12 +107,17 @@ def newton_tip(rod: Rod, a0, target: np.ndarray, max_iter: int = 8, tol: float =
     """Newton's method on tip(a) = target from a0 with J(1).
 
     Returns (a, converged, stable, tip, J) with the tip and J(1) at the returned a (NaN if it
-    is unstable). Stops at the first unstable iterate; converged means the body residual norm
-    fell below ``tol``.
+    is unstable). Stops at the first unstable iterate (an iterate whose integration fails, a
+    Newton step's leap to forces far outside the box, counts as unstable); converged means
+    the body residual norm fell below ``tol``.
     """
     a = np.array(a0, dtype=float)
     for it in range(max_iter + 1):
-        stable, T, J = rod.tip_and_jacobian(a[None, :])
+        try:
+            stable, T, J = rod.tip_and_jacobian(a[None, :])
+        except IntegrationError:
+            nan = np.full((4, 4), np.nan)
+            return a, False, False, nan, np.full((6, 6), np.nan)
         if not stable[0]:
             return a, False, False, T[0], J[0]
         r = body_residual(target, T[0])

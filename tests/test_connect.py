@@ -140,3 +140,29 @@ def test_dense_check_between_the_continuation_points(rod):
     ok = b_connect(rod, A0, a1, tol=1e-6, rtol=1e-7, check_batch=lambda A: (
         np.ones(len(np.atleast_2d(A)), bool), None), resolution=0.01)
     assert ok.connected
+
+
+def test_newton_tip_refuses_an_iterate_whose_integration_fails(rod, monkeypatch):
+    """A Newton step to a point whose integration fails (the verdict raises IntegrationError)
+    ends the iteration as an unstable iterate does: not converged, not stable, NaN tip and
+    J(1), no error. From a start one step away from the target's equilibrium (J(1) there moves
+    it) the first iterate is made to fail."""
+    b = rod.tip(A0)
+    start = A0 + np.array([0.05, -0.03, 0.02, 0.4, -0.2, 0.3])
+    real = rod.tip_and_jacobian
+    calls = []
+
+    def failing_second(A, *args, **kw):
+        calls.append(np.array(A))
+        if len(calls) == 2:
+            raise rodplan.IntegrationError(f"integration failed for a = {A[0].tolist()}")
+        return real(A, *args, **kw)
+
+    monkeypatch.setattr(rod, "tip_and_jacobian", failing_second)
+    a, conv, stable, T, J = newton_tip(rod, start, b)
+    assert len(calls) == 2 and not conv and not stable
+    assert np.all(np.isnan(T)) and np.all(np.isnan(J))
+    np.testing.assert_array_equal(a, calls[1][0])  # the refused iterate, as for an unstable one
+    monkeypatch.setattr(rod, "tip_and_jacobian", real)
+    a, conv, stable, _, _ = newton_tip(rod, start, b)  # without the failure: converges
+    assert conv and stable and np.abs(a - A0).max() < 1e-6
