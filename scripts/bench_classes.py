@@ -17,7 +17,8 @@ early still covers every class. ``--planners required`` means the 12 planners of
 ``rodplan.planning.registry.REQUIRED``. ``--metric chart --no-query-bias`` plans as rodplan did
 before the scaled chart and the lazy planners' query bias (the "before" of the README's table);
 ``--no-escape`` plans without the escape tree of cornered ends, ``--no-bridge`` without the
-roadmap planners' component bridges (rodplan/planning/bridge.py).
+roadmap planners' component bridges (rodplan/planning/bridge.py). ``--misses OLD.csv`` runs
+only the runs OLD.csv left unsolved (of the classes, problems and planners asked for).
 """
 
 from __future__ import annotations
@@ -75,9 +76,9 @@ def open_csv(path: str):
 
 
 def tasks(dirs: list[str], planners: list[str], problems: int | None, order: str,
-          done: set) -> list[tuple[str, str]]:
+          done: set, only: set | None = None) -> list[tuple[str, str]]:
     """(problem file, planner) of every run not in ``done`` (a set of (class, problem,
-    planner)), in the order of ``order``."""
+    planner)), in the order of ``order``; with ``only`` (a set of the same), only those."""
     per_class = []
     for d in dirs:
         paths = sorted(glob.glob(os.path.join(d, "*.yaml")))[:problems]
@@ -93,9 +94,18 @@ def tasks(dirs: list[str], planners: list[str], problems: int | None, order: str
     for path in paths:
         cls = os.path.basename(os.path.dirname(os.path.abspath(path)))
         for name in planners:
-            if (cls, os.path.basename(path), name) not in done:
+            key = (cls, os.path.basename(path), name)
+            if key not in done and (only is None or key in only):
                 out.append((path, name))
     return out
+
+
+def misses(path: str) -> set:
+    """The (class, problem, planner) of the unsolved runs of a CSV of this script."""
+    if not _exists(path):
+        _fail(f"--misses {path}: no such CSV (or an empty one)")
+    return {(r["class"], r["problem"], r["planner"]) for r in read_rows(path)
+            if r["solved"] != "True"}
 
 
 @functools.lru_cache(maxsize=4)
@@ -140,7 +150,8 @@ def run(args, planners: list[str]) -> int:
     done = set()
     if _exists(args.csv):
         done = {(r["class"], r["problem"], r["planner"]) for r in read_rows(args.csv)}
-    todo = tasks(args.dirs, planners, args.problems, args.order, done)
+    only = misses(args.misses) if args.misses else None
+    todo = tasks(args.dirs, planners, args.problems, args.order, done, only)
     print(f"{len(todo)} runs to do ({len(done)} already in {args.csv}), {args.time:g} s "
           f"{args.clock} time each, {args.processes} process(es)", file=sys.stderr, flush=True)
     f, w = open_csv(args.csv)
@@ -217,6 +228,8 @@ def main(argv=None) -> int:
                     help="with --table: each planner's overall success, then every class "
                          "below issue 13's goals (95 %%, PRM 99 %%, 20x the best)")
     ap.add_argument("--table", metavar="CSV", help="print the table of a CSV and exit")
+    ap.add_argument("--misses", metavar="CSV",
+                    help="run only the (class, problem, planner) left unsolved in this CSV")
     args = ap.parse_args(argv)
     if args.table:
         return table(args)

@@ -68,6 +68,28 @@ def test_bench_classes_resumes(two_problems, tmp_path, capsys):
     assert e.value.code == 2 and "its columns a,b are not" in capsys.readouterr().err
 
 
+def test_bench_classes_reruns_the_misses(two_problems, tmp_path, capsys):
+    """--misses OLD.csv: only the runs OLD.csv left unsolved (here one of three rows)."""
+    bench, d = _script(), str(two_problems)
+    old = tmp_path / "old.csv"
+    with open(old, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(ROW)
+        for p, planner, solved in (("p00.yaml", "PRM", "True"), ("p01.yaml", "PRM", "False"),
+                                   ("p00.yaml", "LazyPRM", "True")):
+            row = {k: "" for k in ROW} | {"class": NAME, "problem": p, "planner": planner,
+                                          "solved": solved}
+            w.writerow([row[k] for k in ROW])
+    out = tmp_path / "again.csv"
+    assert bench.main([d, "--planners", "PRM,LazyPRM", "--time", "5", "--misses", str(old),
+                       "--csv", str(out)]) == 0
+    assert "1 runs to do (0 already in" in capsys.readouterr().err
+    assert [(r["problem"], r["planner"]) for r in _rows(out)] == [("p01.yaml", "PRM")]
+    with pytest.raises(SystemExit) as e:
+        bench.main([d, "--misses", str(tmp_path / "none.csv"), "--csv", str(out)])
+    assert e.value.code == 2 and "--misses" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_bench_classes_in_processes(two_problems, tmp_path):
     out = tmp_path / "runs.csv"
