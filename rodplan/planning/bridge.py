@@ -105,8 +105,10 @@ class CheckedGraph:
         if i != j:
             self.parent[max(i, j)] = min(i, j)
 
-    def labels(self) -> np.ndarray:
-        return np.array([self.find(i) for i in range(len(self.parent))], dtype=np.int64)
+    def labels(self, n: int | None = None) -> np.ndarray:
+        """The component (its least vertex) of vertices 0 .. n - 1 (default: all)."""
+        n = len(self.parent) if n is None else n
+        return np.array([self.find(i) for i in range(n)], dtype=np.int64)
 
 
 class Bridge:
@@ -208,7 +210,10 @@ class Bridge:
         G, w = self.checked, self.chart.w
         # as the motion validator reads them from OMPL's states (y = w a and back)
         s, g = (G.vertex(np.asarray(a, dtype=float) * w / w) for a in self.query)
-        return np.array(G.points), G.labels(), s, g
+        # the first n vertices: PRM's solution thread may add a goal milestone (and motions)
+        # meanwhile; a union always points to the lesser vertex, so their roots are below n
+        n = len(G.parent)
+        return np.array(G.points[:n]), G.labels(n), s, g
 
     def _bridges(self, A, Y, inside, outside) -> list[np.ndarray]:
         """The points of the valid lines among BRIDGE_PAIRS closest untried pairs (inside,
