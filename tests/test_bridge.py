@@ -121,8 +121,8 @@ def _prm_tags(run, planner):
 def test_prm_components_from_its_valid_motions_are_its_own():
     """The components the bridge reads from PRM's valid motions (CheckedGraph) are those of
     PRM's own disjoint sets, on every vertex of its roadmap with an edge (PRMstar, which
-    goes on growing the roadmap after its first path, for 2 s of CPU, on a problem whose roadmap is
-    in several components then: PRM did not solve it in 20 s)."""
+    goes on growing the roadmap after its first path, for 0.6 s of CPU, on a problem whose
+    roadmap is in several components then)."""
     from rodplan.planning import solve
 
     made = []
@@ -145,7 +145,7 @@ def test_prm_components_from_its_valid_motions_are_its_own():
     run.bridge.stop = keep
     solve.make_planner = capture
     try:
-        run.solve_leg(problem.start, problem.goal, "PRMstar", {}, 2.0, clock="cpu")
+        run.solve_leg(problem.start, problem.goal, "PRMstar", {}, 0.6, clock="cpu")
     finally:
         solve.make_planner = real
     G = seen[0]
@@ -153,7 +153,7 @@ def test_prm_components_from_its_valid_motions_are_its_own():
     run.bridge._checked_graph()  # the query's ends are vertices too (a look adds them)
     tags = _prm_tags(run, made[-1])
     keys = [p.tobytes() for p in G.points]
-    assert len(keys) >= 10 and all(k in tags for k in keys)
+    assert len(keys) >= 8 and all(k in tags for k in keys)
     mine = G.labels()
     theirs = np.array([tags[k] for k in keys])
     assert len(set(theirs.tolist())) >= 2

@@ -49,7 +49,7 @@ from ..motion import LOCAL_CONNECTIONS
 from ..problem import Problem
 from ._ompl import og, ot
 from .bconnection import set_b_planner
-from .registry import VALID_MILESTONES, make_planner, planner_class
+from .registry import VALID_BOUNCES, VALID_MILESTONES, make_planner, planner_class
 from .solve import _Run, check_resolution, ompl_seconds, seed_rngs
 
 #: rodplan's properties of every run (name and OMPL type -> meaning)
@@ -300,6 +300,10 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
         planner.setProblemDefinition(ss.getProblemDefinition())
         planner.setup()
         run.space.clearStateSamplerAllocator()
+    elif name in VALID_BOUNCES:
+        # PRM(star) allocate their bounces' sampler in each solve (after the benchmark's clear):
+        # plain for OMPL's print of the setup, the valid one from the first run on (pre_run)
+        run.space.clearStateSamplerAllocator()
     bench.addPlanner(planner)
 
     def pre_run(_planner) -> None:
@@ -307,6 +311,8 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
         # leaves OMPL's benchmark() as the Python exception); the run itself went on to its
         # time limit with every check answering False
         run.reraise()
+        if name in VALID_BOUNCES:
+            run.space.setStateSamplerAllocator(run._alloc_uniform)
         books.start()
         state["next_report"] = 1.0
 

@@ -37,6 +37,11 @@ REQUIRED = ("PRM", "LazyPRM", "RRTConnect", "PRMstar", "LazyPRMstar", "RRT", "RR
 #: missed the 10 s limit in 3 of 30 far-apart problems), so plan() gives them uniform
 #: samples that are valid (validity.ValidUniformStateSampler)
 VALID_MILESTONES = frozenset({"LazyPRM", "LazyPRMstar"})
+#: PRM and PRMstar spend a third of their time expanding the roadmap by random bounces from
+#: weakly connected milestones towards states of the space's plain sampler, uniform in the
+#: box; plan() gives them valid states there too (validity.ValidUniformStateSampler), so a
+#: bounce heads for the free set instead of the 95-99 % of the box that is not
+VALID_BOUNCES = frozenset({"PRM", "PRMstar"})
 
 
 @functools.cache

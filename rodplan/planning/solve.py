@@ -53,7 +53,7 @@ from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
 from .metric import chart_scale, set_tree_range, stable_proposal, tree_range
-from .registry import VALID_MILESTONES, make_planner, set_params
+from .registry import VALID_BOUNCES, VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
     BatchValidStateSampler,
@@ -270,10 +270,14 @@ class _Run:
             min(0.5, resolution * float(self.chart.w.min()) / self.space.getMaximumExtent())
         )
         self.si.setup()
-        if planner_name in VALID_MILESTONES:  # after setup: its sanity checks sample 100 states
+        if planner_name in VALID_MILESTONES | VALID_BOUNCES:  # after setup: its sanity
+            # checks sample 100 states
 
             def alloc_uniform(space):
-                s = ValidUniformStateSampler(space, alloc(self.si))
+                valid = alloc(self.si)
+                if planner_name in VALID_BOUNCES:  # bounce targets: PRM's milestones are
+                    valid.bridge = None  # its valid sampler's, and so are the bridges
+                s = ValidUniformStateSampler(space, valid)
                 self.samplers.append(s)
                 return s
 
