@@ -250,7 +250,8 @@ class ValidUniformStateSampler(ob.StateSampler):
     ``sampleUniformNear`` and ``sampleGaussian`` are the space's own (unchecked).
 
     For the lazy roadmap planners (``registry.VALID_MILESTONES``), which take their milestones
-    from the plain state sampler and check them only when a path through them is tried.
+    from the plain state sampler and check them only when a path through them is tried, and
+    for the targets of PRM's and PRMstar's random bounces (``registry.VALID_BOUNCES``).
 
     The query bias is the valid sampler's (``BatchValidStateSampler``: every
     ``QUERY_SHARE``-th sample near the query's start or goal). LazyPRM joins a new milestone
