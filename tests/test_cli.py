@@ -361,21 +361,17 @@ def test_ctrl_c_while_importing_is_one_line(tmp_path):
          "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'ompl')))"],
         capture_output=True, text=True, timeout=60)
     assert probe.returncode == 0 and probe.stdout.strip() == "[]", probe.stderr
-    for attempt in range(3):
-        out = tmp_path / f"out{attempt}"
-        p = subprocess.Popen([sys.executable, "-m", "rodplan", "plan",
-                              os.path.join(CONFIGS, "far.yaml"), "--out", out],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        try:
-            _wait_for_library(p.pid, "llvmlite")
-        finally:
-            p.send_signal(signal.SIGINT)
-            _, err = p.communicate(timeout=120)
-        if p.returncode != 0:
-            break
-        # the signal landed where a library's own catch-all swallowed it (seen once, on a
-        # machine loaded by two test runs): the run then went on to the end, whole
-        assert "Traceback" not in err and (out / "summary.json").exists(), err
+    # SIGINT as a terminal's user has it: a runner that starts the suite in the background
+    # (bash's "cmd &") hands its children SIGINT ignored, and Python then keeps it ignored
+    p = subprocess.Popen([sys.executable, "-m", "rodplan", "plan",
+                          os.path.join(CONFIGS, "far.yaml"), "--out", tmp_path / "out"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        _wait_for_library(p.pid, "llvmlite")
+    finally:
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
     assert p.returncode in (130, -signal.SIGINT), err
     assert err.strip() == "rodplan: interrupted", err
-    assert not out.exists()
+    assert not (tmp_path / "out").exists()
