@@ -205,3 +205,24 @@ def test_thinned_chain_keeps_the_spacing_and_the_last_point():
         assert np.all(gaps <= max(spacing, step) * (1 + 1e-9))
         # at most twice the fewest that keep the gaps (a whole number of steps apart)
         assert len(Q) <= 2 * np.ceil(len(P) * step / max(spacing, step)) + 1
+
+
+def test_benchmark_runs_bridge_as_plan_does(monkeypatch):
+    """``rodplan benchmark`` (OMPL's Benchmark) starts the bridges in every run as plan()
+    does: on the split-roadmap problem its LazyPRM run looks at the graph, finds a valid line
+    and solves within the time plan() is given above."""
+    from rodplan.planning import bridge as mod
+    from rodplan.planning.ompl_benchmark import benchmark
+
+    made = []
+    real = mod.Bridge.start
+
+    def start(self, planner, checked=False):
+        made.append(self)
+        real(self, planner, checked)
+
+    monkeypatch.setattr(mod.Bridge, "start", start)
+    problem = load_problem(os.path.join(HERE, "data", "bridge_split_roadmap.yaml"))
+    out = benchmark(problem, ["LazyPRM"], runs=1, time_limit=10.0, simplify=False)
+    assert made and made[0].bridges >= 1
+    assert [r.get("solved BOOLEAN") for r in out.runs] == ["1"]

@@ -299,6 +299,21 @@ class _Run:
             self.progress(f"{self.phase}: {el:.0f} s, {c.checks} state checks "
                           f"({c.checks / el:.0f}/s), {c.motions} motion checks")
 
+    def bridge_start(self, planner, planner_name: str) -> None:
+        """Bridge ``planner``'s components from now on (bridge.py), if this run has bridges;
+        PRM's and PRMstar's from the motions found valid, so not on a stored roadmap, whose
+        edges the motion validator never saw."""
+        checked = planner_name in CHECKED_PLANNERS
+        if self.bridge is None or (checked and self.roadmap_planner is not None):
+            return
+        self.bridge.start(planner, checked)
+        self.motion.on_valid = self.bridge.checked.add if checked else None
+
+    def bridge_stop(self) -> None:
+        if self.bridge is not None:
+            self.bridge.stop()
+        self.motion.on_valid = None
+
     def set_query(self, a0, a1) -> None:
         """The query's start and goal, for the milestone samplers' query bias."""
         self.query[:] = [np.asarray(a0, dtype=float), np.asarray(a1, dtype=float)]
@@ -405,24 +420,16 @@ class _Run:
         planner.setProblemDefinition(pdef)
         ptc = self.ptc(seconds, clock, wall_s)
         level = ou.getLogLevel()  # a callback's error silences OMPL (validity._guarded)
-        bridges = self.bridge if planner_name in BRIDGE_PLANNERS else None
-        checked = planner_name in CHECKED_PLANNERS
-        if bridges is not None and checked and self.roadmap_planner is not None:
-            bridges = None  # its graph's stored edges were never seen by the motion validator
         try:
             planner.setup()
-            if bridges is not None:
-                bridges.start(planner, checked)
-                self.motion.on_valid = bridges.checked.add if checked else None
+            self.bridge_start(planner, planner_name)
             status = planner.solve(ptc)
         except RodplanError:
             raise
         except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
             raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         finally:
-            if bridges is not None:
-                bridges.stop()
-                self.motion.on_valid = None
+            self.bridge_stop()
             self.checker.on_batch = self._on_batch
             ou.setLogLevel(level)
         self.checker.on_error = None

@@ -176,7 +176,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         #: chart points of the current query (plan() sets them): the query bias
         self.near: list[np.ndarray] = []
         self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
-        #: None, or the lazy roadmap's component bridges (``bridge.Bridge``)
+        #: None, or the roadmap planners' component bridges (``bridge.Bridge``)
         self.bridge = None
         self._count = 0
         self._work = ob.State(si.getStateSpace())
