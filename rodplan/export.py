@@ -126,6 +126,7 @@ def summary(result, problem=None) -> dict:
         "escapes": [{k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in e.items()}
                     for e in getattr(result, "escapes", [])],
         "bridges": getattr(result, "bridges", None),
+        "connection_filter": getattr(result, "connection_filter", None),
         "state_checks": int(result.checks),
         "state_checks_per_s": result.checks_per_second,
         "motion_checks": int(result.motions),

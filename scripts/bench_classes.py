@@ -17,7 +17,8 @@ early still covers every class. ``--planners required`` means the 12 planners of
 ``rodplan.planning.registry.REQUIRED``. ``--metric chart --no-query-bias`` plans as rodplan did
 before the scaled chart and the lazy planners' query bias (the "before" of the README's table);
 ``--no-escape`` plans without the escape tree of cornered ends, ``--no-bridge`` without the
-roadmap planners' component bridges (rodplan/planning/bridge.py). ``--misses OLD.csv`` runs
+roadmap planners' component bridges (rodplan/planning/bridge.py), ``--no-filter`` without PRM's
+connection filter (rodplan/planning/prm_filter.py). ``--misses OLD.csv`` runs
 only the runs OLD.csv left unsolved (of the classes, problems and planners asked for).
 """
 
@@ -115,13 +116,18 @@ def _problem(path: str):
     return load_problem(path)
 
 
-def _setup(no_query_bias: bool, worker: bool, no_bridge: bool = False) -> None:
+def _setup(no_query_bias: bool, worker: bool, no_bridge: bool = False,
+           no_filter: bool = False) -> None:
     if worker:  # the parent decides: Ctrl-C stops it, and it terminates the workers
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     if no_bridge:
         from rodplan.planning import bridge
 
         bridge.BRIDGE_PAIRS = 0
+    if no_filter:
+        from rodplan.planning import prm_filter
+
+        prm_filter.ENABLED = False
     if no_query_bias:
         from rodplan.planning import validity
 
@@ -162,13 +168,14 @@ def run(args, planners: list[str]) -> int:
     n, t0 = 0, time.perf_counter()
     try:
         if args.processes == 1:
-            _setup(args.no_query_bias, False, args.no_bridge)
+            _setup(args.no_query_bias, False, args.no_bridge, args.no_filter)
             rows = map(run1, todo)
         else:
             import multiprocessing as mp
 
             pool = mp.get_context("spawn").Pool(args.processes, _setup,
-                                                (args.no_query_bias, True, args.no_bridge))
+                                                (args.no_query_bias, True, args.no_bridge,
+                                                 args.no_filter))
             rows = pool.imap_unordered(run1, todo, chunksize=1)
         for r in rows:
             w.writerow(r)
@@ -222,6 +229,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-bridge", action="store_true",
                     help="no component bridges for the roadmap planners "
                          "(rodplan/planning/bridge.py)")
+    ap.add_argument("--no-filter", action="store_true",
+                    help="no connection filter for PRM (rodplan/planning/prm_filter.py)")
     ap.add_argument("--no-escape", action="store_true",
                     help="no escape tree for cornered ends (rodplan/planning/escape.py)")
     ap.add_argument("--goals", action="store_true",

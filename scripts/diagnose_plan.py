@@ -91,6 +91,10 @@ def main(argv=None) -> None:
         b = run.bridge
         print(f"component bridges (planning/bridge.py): {b.looks} looks at the graph, "
               f"{b.lines} lines checked, {b.bridges} valid")
+    if run.filter_figures:
+        f = run.filter_figures
+        print(f"connection filter (planning/prm_filter.py): {f['tried']} neighbour pairs "
+              f"checked, {f['skipped']} skipped as already in one component")
     if B_EDGES:
         T = np.array([b[0] for b in B_EDGES])
         print(f"B edges: {len(T)}, {T.sum():.2f} s in all, median {np.median(T):.3f} s; "

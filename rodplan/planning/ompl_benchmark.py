@@ -313,12 +313,12 @@ def _benchmark_one(problem, name, params, runs, limit, seed, simplify, res, out,
         run.reraise()
         if name in VALID_BOUNCES:
             run.space.setStateSamplerAllocator(run._alloc_uniform)
-        run.bridge_start(planner, name)  # each run bridges anew, as plan() does
+        run.planner_start(planner, name)  # each run's hooks anew, as plan()'s
         books.start()
         state["next_report"] = 1.0
 
     def post_run(_planner, props) -> None:
-        run.bridge_stop()
+        run.planner_stop()
         try:
             _record(problem, run, books, ss, props)
         except BaseException as e:  # noqa: BLE001 - re-raised after benchmark() returns

@@ -45,7 +45,7 @@ from ..motion import LOCAL_CONNECTIONS, Checker, densify
 from ..problem import Problem
 from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
-from . import bridge
+from . import bridge, prm_filter
 from ._ompl import ob, og, ou
 from .bconnection import set_b_planner
 from .bridge import BRIDGE_PLANNERS, CHECKED_PLANNERS, Bridge
@@ -53,6 +53,7 @@ from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
 from .metric import chart_scale, set_tree_range, stable_proposal, tree_range
+from .prm_filter import FILTERED_PLANNERS, ComponentFilter
 from .registry import VALID_BOUNCES, VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
@@ -147,6 +148,9 @@ class PlanResult:
             {end, used, openness, exit_openness, vertices, distance, seconds}.
         bridges: the roadmap planners' component bridges in the last attempt (:mod:`.bridge`):
             {looks, lines, valid}, or None where there are none (other planners, B).
+        connection_filter: PRM's connection filter in the last attempt (:mod:`.prm_filter`):
+            {tried, skipped}, the neighbour pairs whose motion was checked and those skipped
+            as already in one component; None for other planners.
     """
 
     solved: bool
@@ -182,6 +186,7 @@ class PlanResult:
     retries: int = 0
     escapes: list = field(default_factory=list)
     bridges: dict | None = None
+    connection_filter: dict | None = None
 
     @property
     def checks_per_second(self) -> float:
@@ -237,6 +242,10 @@ class _Run:
                               escape_rng(escape_seed)) if escape else None)
         #: the figures of each escape tried, in order
         self.escapes: list[dict] = []
+        #: PRM's connection filter of the current query (prm_filter.py), and the figures of
+        #: all queries so far ({tried, skipped})
+        self.prm_filter = None
+        self.filter_figures: dict = {}
         self.samplers = []
         #: the stored roadmap's PlannerData, and the planner made from it when it was loaded
         #: (plan(roadmap=...)); every leg is a query on that planner
@@ -299,20 +308,32 @@ class _Run:
             self.progress(f"{self.phase}: {el:.0f} s, {c.checks} state checks "
                           f"({c.checks / el:.0f}/s), {c.motions} motion checks")
 
-    def bridge_start(self, planner, planner_name: str) -> None:
-        """Bridge ``planner``'s components from now on (bridge.py), if this run has bridges;
-        PRM's and PRMstar's from the motions found valid, so not on a stored roadmap, whose
-        edges the motion validator never saw."""
+    def planner_start(self, planner, planner_name: str) -> None:
+        """The run's hooks into ``planner`` for one query, before it runs: its component bridges
+        (bridge.py), if this run has bridges (PRM's and PRMstar's components from the motions
+        found valid, so not on a stored roadmap, whose edges the motion validator never saw),
+        and PRM's connection filter (prm_filter.py)."""
+        self.prm_filter = None
+        if planner_name in FILTERED_PLANNERS and prm_filter.ENABLED:
+            self.prm_filter = ComponentFilter()
+            self.prm_filter.attach(planner)
+            self.motion.on_checked = self.prm_filter.checked
         checked = planner_name in CHECKED_PLANNERS
         if self.bridge is None or (checked and self.roadmap_planner is not None):
             return
         self.bridge.start(planner, checked)
         self.motion.on_valid = self.bridge.checked.add if checked else None
 
-    def bridge_stop(self) -> None:
+    def planner_stop(self) -> None:
+        """After the query: the hooks of :meth:`planner_start` let go (the filter's figures
+        kept in ``filter_figures``)."""
         if self.bridge is not None:
             self.bridge.stop()
         self.motion.on_valid = None
+        self.motion.on_checked = None
+        if self.prm_filter is not None:
+            for k, v in self.prm_filter.figures().items():
+                self.filter_figures[k] = self.filter_figures.get(k, 0) + v
 
     def set_query(self, a0, a1) -> None:
         """The query's start and goal, for the milestone samplers' query bias."""
@@ -422,14 +443,14 @@ class _Run:
         level = ou.getLogLevel()  # a callback's error silences OMPL (validity._guarded)
         try:
             planner.setup()
-            self.bridge_start(planner, planner_name)
+            self.planner_start(planner, planner_name)
             status = planner.solve(ptc)
         except RodplanError:
             raise
         except RuntimeError as e:  # an ompl::Exception thrown in OMPL's own code
             raise PlanningError(f"planner {planner_name}: OMPL failed: {e}") from None
         finally:
-            self.bridge_stop()
+            self.planner_stop()
             self.checker.on_batch = self._on_batch
             ou.setLogLevel(level)
         self.checker.on_error = None
@@ -628,6 +649,8 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
     result.escapes = run.escapes
     if run.bridge is not None:
         result.bridges = run.bridge.figures()
+    if run.filter_figures:
+        result.connection_filter = dict(run.filter_figures)
     if not raw:
         return result
 
