@@ -22,12 +22,11 @@ count, also in a batch, so its verdict does not depend on the points checked wit
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .collision.sampling import curvature_bound
+from .collision.sampling import curvature_bound, curvature_of
 from .errors import InvalidInputError
 from .mechanics import Rod
 from .mechanics.rod import as_chart_points, points_fast
@@ -103,11 +102,7 @@ class FreeConf(ValidityTest):
         if self.collision is None or not hasattr(self.collision, "nodes_for"):
             return self.n_nodes
         if len(A) == 1:  # the planner's case: plain floats are several times faster here
-            m1, m2, m3, f1, f2, f3 = A[0].tolist()
-            c1, c2, c3 = self._c
-            h = 0.5 * (m1 * m1 / c1 + m2 * m2 / c2 + m3 * m3 / c3) + f1
-            two_e = 2.0 * (h + math.sqrt(f1 * f1 + f2 * f2 + f3 * f3))
-            kappa = math.sqrt(max(two_e, 0.0) / min(c2, c3))
+            kappa = curvature_of(*A[0].tolist(), *self._c)
         else:
             kappa = float(np.max(curvature_bound(self.rod.stiffness, A), initial=0.0))
         return max(self.n_nodes, self.collision.nodes_for(kappa))
@@ -164,6 +159,8 @@ class FreeConf(ValidityTest):
         if self.collision is None or not hasattr(self.collision, "nodes_for") or len(A) < 2:
             return np.full(len(A), self.nodes_for(A))
         kappa = curvature_bound(self.rod.stiffness, A)
+        if hasattr(self.collision, "nodes_rows"):  # RodCollision: one compiled call
+            return np.maximum(self.collision.nodes_rows(kappa), self.n_nodes)
         return np.array([max(self.n_nodes, self.collision.nodes_for(k)) for k in kappa.tolist()])
 
     def _check_rows(self, A: np.ndarray, nodes: int, screen: bool):

@@ -85,6 +85,35 @@ def test_node_rule_bounds_sagitta_and_leaves_no_contact_unchecked(radius, kappa)
         assert math.pi * radius + 3 * ds <= math.pi / kappa + 1e-12
 
 
+@pytest.mark.parametrize("radius", [0.0, 0.004, 0.02])
+def test_node_counts_of_a_batch_are_the_least_that_satisfy_the_rule(radius):
+    """nodes_rows (one compiled call for a batch) gives each curvature the least count of the
+    rule's grid (1 + a multiple of SEGMENT_STEP, at least MIN_SEGMENTS segments) whose spacing
+    meets the sagitta bound and pi r + 3 ds <= pi / kappa, found here by trying them in order,
+    and the same as nodes_for one at a time; MAX_NODES past the grid."""
+    from rodplan.collision.sampling import MAX_NODES, MIN_SEGMENTS, SEGMENT_STEP, nodes_rows
+
+    rng = np.random.default_rng(3)
+    kappa = np.concatenate([[0.0, 1e-9], 10.0 ** rng.uniform(-2, 3.5, 300)])
+    delta = sagitta_tolerance(radius, 1.0)
+
+    def least(k):
+        for n in range(MIN_SEGMENTS + 1, MAX_NODES, SEGMENT_STEP):
+            ds = 1.0 / (n - 1)
+            ok = k * ds * ds / 8 <= delta
+            if radius > 0 and 0 < k and k * radius < 1.0:
+                ok = ok and math.pi * radius + 3 * ds <= math.pi / k
+            if ok:
+                return n
+        return MAX_NODES
+
+    got = nodes_rows(kappa, radius, 1.0, fewest=0)
+    assert got.tolist() == [least(k) for k in kappa.tolist()]
+    assert got.tolist() == [nodes_for(k, radius, 1.0) for k in kappa]
+    assert len(set(got.tolist())) >= 5
+    assert nodes_rows(kappa, radius, 1.0, fewest=65).min() == 65
+
+
 def test_arc_deviation_from_chord_is_the_sagitta():
     """A circular arc of curvature kappa leaves its chord by (1 - cos(kappa ds / 2)) / kappa,
     which the rule's kappa ds^2 / 8 bounds."""

@@ -23,7 +23,7 @@ from ..threads import run_rows
 from . import geometry as _g
 from .meshes import inside_closed_mesh
 from .obstacles import Obstacle, obstacles_from_spec
-from .sampling import MIN_SEGMENTS, nodes_for, sagitta_tolerance, skip_gap
+from .sampling import MIN_SEGMENTS, nodes_for, nodes_rows, sagitta_tolerance, skip_gap
 from .selfcollision import self_collision_method
 
 
@@ -166,6 +166,10 @@ class RodCollision:
     def nodes_for(self, kappa: float) -> int:
         """Nodes a centre line of curvature <= kappa needs (sampling.nodes_for), >= n_nodes."""
         return max(self.n_nodes, nodes_for(kappa, self.radius, self.length, self.delta))
+
+    def nodes_rows(self, kappa) -> np.ndarray:
+        """:meth:`nodes_for` of each curvature of kappa (k,), in one compiled call."""
+        return nodes_rows(kappa, self.radius, self.length, self.delta, self.n_nodes)
 
     def skip_gap(self, n: int) -> int:
         """Segments closer than this in index are not tested against each other."""

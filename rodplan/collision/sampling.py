@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 SAGITTA_REL = 0.05
@@ -54,11 +55,25 @@ def curvature_bound(stiffness, A) -> np.ndarray:
     """Upper bound on the bending curvature along the rod for chart points A (k, 6) (physical
     units, 1 / length), from the conserved h and |f| (module docstring)."""
     c = np.asarray(stiffness, dtype=float)
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    m, f = A[:, :3], A[:, 3:]
-    h = 0.5 * np.sum(m * m / c, axis=1) + f[:, 0]
-    two_e = 2.0 * (h + np.linalg.norm(f, axis=1))
-    return np.sqrt(np.maximum(two_e, 0.0) / min(c[1], c[2]))
+    A = np.ascontiguousarray(np.atleast_2d(np.asarray(A, dtype=float)))
+    out = np.empty(len(A))
+    _curvature_rows(A, float(c[0]), float(c[1]), float(c[2]), out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def curvature_of(m1, m2, m3, f1, f2, f3, c1, c2, c3):
+    """curvature_bound of one chart point, from plain floats (the planner's one-point checks):
+    sqrt(2 (h + |f|) / min(c2, c3)), 0 where negative."""
+    h = 0.5 * (m1 * m1 / c1 + m2 * m2 / c2 + m3 * m3 / c3) + f1
+    two_e = 2.0 * (h + math.sqrt(f1 * f1 + f2 * f2 + f3 * f3))
+    return math.sqrt(max(two_e, 0.0) / min(c2, c3))
+
+
+@nb.njit(cache=True, nogil=True)
+def _curvature_rows(A, c1, c2, c3, out):
+    for i in range(A.shape[0]):
+        out[i] = curvature_of(A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5], c1, c2, c3)
 
 
 def skip_gap(radius: float, length: float, n: int) -> int:
@@ -74,11 +89,28 @@ def nodes_for(kappa: float, radius: float, length: float, delta: float | None = 
     Rounded up to 1 + a multiple of SEGMENT_STEP (at least MIN_SEGMENTS segments), at most
     MAX_NODES.
     """
-    kappa = float(kappa)
+    if delta is None:
+        delta = sagitta_tolerance(radius, length)
+    return int(_nodes(float(kappa), float(radius), float(length), float(delta)))
+
+
+def nodes_rows(kappa: np.ndarray, radius: float, length: float, delta: float | None = None,
+               fewest: int = 0) -> np.ndarray:
+    """:func:`nodes_for` of each of the curvatures kappa (k,), at least ``fewest``, in one
+    compiled call (FREECONF's batches give each row its own count)."""
+    if delta is None:
+        delta = sagitta_tolerance(radius, length)
+    k = np.ascontiguousarray(kappa, dtype=float)
+    out = np.empty(len(k), dtype=np.int64)
+    _nodes_rows(k, float(radius), float(length), float(delta), int(fewest), out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _nodes(kappa, radius, length, delta):
+    """The rule of :func:`nodes_for` (delta given)."""
     ds = length / MIN_SEGMENTS
     if kappa > 0:
-        if delta is None:
-            delta = sagitta_tolerance(radius, length)
         if delta <= 0:
             return MAX_NODES
         ds = min(ds, math.sqrt(8.0 * delta / kappa))
@@ -86,4 +118,10 @@ def nodes_for(kappa: float, radius: float, length: float, delta: float | None = 
             ds = min(ds, (math.pi / kappa - math.pi * radius) / 3.0)
     segments = max(MIN_SEGMENTS, math.ceil(length / ds - 1e-9))
     segments = SEGMENT_STEP * math.ceil(segments / SEGMENT_STEP)
-    return int(min(segments + 1, MAX_NODES))
+    return min(segments + 1, MAX_NODES)
+
+
+@nb.njit(cache=True, nogil=True)
+def _nodes_rows(kappa, radius, length, delta, fewest, out):
+    for i in range(kappa.shape[0]):
+        out[i] = max(fewest, _nodes(kappa[i], radius, length, delta))
