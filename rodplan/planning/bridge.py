@@ -55,6 +55,12 @@ BRIDGE_FIRST_CHECKED = 8
 BRIDGE_GROWTH = 1.5
 #: closest pairs tried per look from each of the start's and the goal's components
 BRIDGE_PAIRS = 8
+#: after a look that finds the start and the goal in one component, the next look waits for
+#: this factor more milestones: an optimizing planner (LazyPRMstar, PRMstar) goes on growing
+#: its roadmap, and reading it (``getPlannerData``) at every BRIDGE_GROWTH took 17 % of a
+#: sustained LazyPRMstar run; a lazy planner can still split the two (it removes the edges it
+#: finds invalid), so the looks go on
+BRIDGE_JOINED_GROWTH = BRIDGE_GROWTH**4
 
 
 def components(pd) -> tuple[np.ndarray, int, int]:
@@ -170,7 +176,9 @@ class Bridge:
         self.looks += 1
         A, lab, s, g = graph
         if lab[s] == lab[g]:
+            self._next = int(self._n * BRIDGE_JOINED_GROWTH)
             return None
+        A = A()
         Y = A * self.chart.w
         out = []
         for end in (s, g):
@@ -193,15 +201,16 @@ class Bridge:
         return P[keep]
 
     def _planner_graph(self):
-        """(vertices (n, 6), component labels, start, goal) of the planner's graph, or None."""
+        """(a function giving the vertices (n, 6), component labels, start, goal) of the
+        planner's graph, or None."""
         pd = ob.PlannerData(self.si)
         self.planner.getPlannerData(pd)
         if pd.numStartVertices() == 0 or pd.numGoalVertices() == 0:
             return None
         lab, s, g = components(pd)
         n = pd.numVertices()
-        A = np.array([self.chart.to_array(pd.getVertex(i).getState()) for i in range(n)])
-        return A, lab, s, g
+        return (lambda: np.array([self.chart.to_array(pd.getVertex(i).getState())
+                                  for i in range(n)])), lab, s, g
 
     def _checked_graph(self):
         """The same from the valid motions seen (the query's ends as vertices)."""
@@ -213,7 +222,7 @@ class Bridge:
         # the first n vertices: PRM's solution thread may add a goal milestone (and motions)
         # meanwhile; a union always points to the lesser vertex, so their roots are below n
         n = len(G.parent)
-        return np.array(G.points[:n]), G.labels(n), s, g
+        return (lambda: np.array(G.points[:n])), G.labels(n), s, g
 
     def _bridges(self, A, Y, inside, outside) -> list[np.ndarray]:
         """The points of the valid lines among BRIDGE_PAIRS closest untried pairs (inside,
