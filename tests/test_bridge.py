@@ -226,3 +226,34 @@ def test_benchmark_runs_bridge_as_plan_does(monkeypatch):
     out = benchmark(problem, ["LazyPRM"], runs=1, time_limit=10.0, simplify=False)
     assert made and made[0].bridges >= 1
     assert [r.get("solved BOOLEAN") for r in out.runs] == ["1"]
+
+
+def test_looks_wait_longer_once_start_and_goal_are_joined(monkeypatch):
+    """The schedule of the looks: the first after BRIDGE_FIRST milestones, then at every
+    BRIDGE_GROWTH times more while start and goal are apart, and BRIDGE_JOINED_GROWTH times
+    more after a look that finds them joined (a stand-in graph, joined from the 3rd look)."""
+    from rodplan.planning import bridge as B
+
+    b = Bridge(None, Chart(2 * np.pi, 100.0), None, np.random.default_rng(0), [])
+    b.planner = object()
+    b._next = B.BRIDGE_FIRST
+    at = []
+
+    def graph():
+        at.append(b._n)
+        joined = len(at) >= 3
+        lab = np.array([0, 0 if joined else 1])
+        return (lambda: np.zeros((2, 6))), lab, 0, 1
+
+    monkeypatch.setattr(b, "_planner_graph", graph)
+    monkeypatch.setattr(b, "_bridges", lambda *a: [])
+    for _ in range(20_000):
+        b.points()
+    want = [B.BRIDGE_FIRST]
+    while True:
+        grow = B.BRIDGE_GROWTH if len(want) < 3 else B.BRIDGE_JOINED_GROWTH
+        nxt = int(want[-1] * grow)
+        if nxt > 20_000:
+            break
+        want.append(nxt)
+    assert at == want and len(want) >= 5
