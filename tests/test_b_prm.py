@@ -1,28 +1,19 @@
-"""PRM with local connection B: new milestones are joined only to components they have not
-joined yet (``bconnection.join_new_components``), and the refinement of a B-edge stops where
-alpha from a gap's left point does not lead to its right point (``motion.refine``).
-
-Independent numbers: a roadmap whose every edge joins two components is a forest, so its
-edges number its vertices minus its components (components counted by scipy from OMPL's
-PlannerData); every edge of a PRM path is B-connected by the accurate continuation
-(``b_edge`` in full: ``b_connect`` at 1e-10, not the planner's screened motion check).
+"""PRM with local connection B: the refinement of a B-edge stops where alpha from a gap's
+left point does not lead to its right point (``motion.refine``), and every edge of a PRM path
+is B-connected by the accurate continuation (``b_edge`` in full: ``b_connect`` at 1e-10, not
+the planner's screened motion check). PRM's connection filter: tests/test_prm_filter.py.
 """
 
 from __future__ import annotations
 
 import os
-import types
 
 import numpy as np
 import pytest
 import yaml
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from rodplan.motion import Checker, b_edge
 from rodplan.planning import plan
-from rodplan.planning._ompl import ob, og, ou
-from rodplan.planning.bconnection import NEW_COMPONENTS_ONLY, set_b_planner
 from rodplan.planning.solve import check_resolution
 from rodplan.problem import load_problem
 
@@ -30,67 +21,6 @@ CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
 FIGURE1 = os.path.join(CONFIGS, "figure1.yaml")
 #: as tests/test_b_connection_planning.py's HOP (B-connected in one edge), three times longer
 HOP3 = 3.0 * np.array([0.3, -0.2, 0.2, 3.0, -2.0, 1.5])
-
-
-def _free_prm(local_connection: str, name: str = "PRM"):
-    """PRM on the unit square, every state and motion valid, after set_b_planner."""
-    space = ob.RealVectorStateSpace(2)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0.0)
-    bounds.setHigh(1.0)
-    space.setBounds(bounds)
-    si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(ob.AllValidStateValidityChecker(si))
-    si.setup()
-    planner = og.PRM(si)
-    run = types.SimpleNamespace(local_connection=local_connection,
-                                checker=types.SimpleNamespace(resolution=0.5),
-                                chart=types.SimpleNamespace(w=np.ones(2)))
-    set_b_planner(planner, name, {}, run)
-    planner.setProblemDefinition(ob.ProblemDefinition(si))
-    planner.setup()
-    return si, planner
-
-
-def _graph(si, planner):
-    pd = ob.PlannerData(si)
-    planner.getPlannerData(pd)
-    n = pd.numVertices()
-    rows, cols = [], []
-    for i in range(n):
-        out = ou.vectorUint()
-        pd.getEdges(i, out)
-        for j in out:
-            if i < j:
-                rows.append(i)
-                cols.append(j)
-    G = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    return n, len(rows), connected_components(G, directed=False)[0]
-
-
-def test_prm_with_b_joins_only_new_components():
-    """Growing the roadmap (no expansion step): with B every edge joins two components, so
-    the roadmap is a forest, edges = vertices - components; in a space where every motion is
-    valid that is one tree. With A, PRM keeps OMPL's default (its 10 nearest, cycles)."""
-    assert "PRM" in NEW_COMPONENTS_ONLY
-    si, planner = _free_prm("B")
-    planner.growRoadmap(0.05)
-    n, e, c = _graph(si, planner)
-    assert n >= 20
-    assert e == n - c and c == 1
-    assert planner.edgeCount() == e
-    si, planner = _free_prm("A")
-    planner.growRoadmap(0.05)
-    n, e, c = _graph(si, planner)
-    assert n >= 20 and e > n - c  # cycles
-
-
-def test_b_filter_is_for_prm_only():
-    """PRMstar (asymptotically optimal only with its cycles) keeps OMPL's default."""
-    si, planner = _free_prm("B", name="PRMstar")
-    planner.growRoadmap(0.05)
-    n, e, c = _graph(si, planner)
-    assert n >= 20 and e > n - c
 
 
 @pytest.mark.slow

@@ -10,8 +10,6 @@ used with B.
 
 from __future__ import annotations
 
-import weakref
-
 from .. import motion
 from ..mechanics import Rod
 from ..motion import (
@@ -24,16 +22,11 @@ from ..motion import (
     densify_b,
     refine,
 )
-from ._ompl import og
 from .space import PLAIN, Chart
 from .validity import LocalMotion
 
 __all__ = ["REFINE_DS_MIN", "REFINE_MAX_POINTS", "BConnectionMotion", "BEdge", "b_edge",
-           "b_range", "densify_b", "join_new_components", "refine", "set_b_planner",
-           "set_b_range"]
-
-#: planners that get :func:`join_new_components` with local connection B
-NEW_COMPONENTS_ONLY = frozenset({"PRM"})
+           "b_range", "densify_b", "refine", "set_b_planner", "set_b_range"]
 
 
 def b_range(checker: Checker, chart: Chart) -> float | None:
@@ -58,36 +51,12 @@ def set_b_range(planner, name: str, params: dict, run) -> None:
         set_params(planner, name, {"range": r})
 
 
-def join_new_components(planner) -> None:
-    """PRM tries a new milestone's edges only to neighbours in components it has not joined
-    yet: OMPL's connection filter ``not sameComponent(n, m)``, as the PRM of Kavraki et al.
-    (1996) connects a new node to its neighbours "if not in the same connected component".
-    Neighbours are still the K nearest in the planner's metric, nearest first, and every edge
-    added is checked by the motion validator; what is skipped is an edge that would only close
-    a cycle (its endpoints are joined already). The roadmap grown this way is a forest (OMPL's
-    expansion step adds its own edges unfiltered)."""
-    ref = weakref.ref(planner)  # the planner holds the filter: no reference cycle through C++
-
-    def new_component(n, m) -> bool:
-        p = ref()
-        return p is not None and not p.sameComponent(n, m)
-
-    f = og.ConnectionFilter(new_component)
-    planner.setConnectionFilter(f)
-    planner._rodplan_connection_filter = f  # OMPL holds it; keep the Python side alive too
-
-
 def set_b_planner(planner, name: str, params: dict, run) -> None:
-    """With local connection B (``run``: the plan's ``solve._Run``): :func:`set_b_range`, and
-    :func:`join_new_components` for PRM (``NEW_COMPONENTS_ONLY``). A B-edge costs about a
-    hundred times an A-edge (0.02-0.16 s of CPU); on the anisotropic B classes a fifth to
-    two thirds of PRM's edges joined milestones already in one component
-    (README, "Planning on every kind of problem")."""
+    """With local connection B (``run``: the plan's ``solve._Run``): :func:`set_b_range`. (PRM's
+    edges only between components, which B had first, are ``prm_filter``'s, for A and B.)"""
     if run.local_connection != "B":
         return
     set_b_range(planner, name, params, run)
-    if name in NEW_COMPONENTS_ONLY:
-        join_new_components(planner)
 
 
 class BConnectionMotion(LocalMotion):

@@ -53,7 +53,7 @@ from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
 from .goal import PoseGoalRegion
 from .metric import chart_scale, set_tree_range, stable_proposal, tree_range
-from .prm_filter import FILTERED_PLANNERS, ComponentFilter
+from .prm_filter import FILTERED_PLANNERS, join_new_components
 from .registry import VALID_BOUNCES, VALID_MILESTONES, make_planner, set_params
 from .space import Chart
 from .validity import (
@@ -315,9 +315,7 @@ class _Run:
         and PRM's connection filter (prm_filter.py)."""
         self.prm_filter = None
         if planner_name in FILTERED_PLANNERS and prm_filter.ENABLED:
-            self.prm_filter = ComponentFilter()
-            self.prm_filter.attach(planner)
-            self.motion.on_checked = self.prm_filter.checked
+            self.prm_filter = join_new_components(planner)
         checked = planner_name in CHECKED_PLANNERS
         if self.bridge is None or (checked and self.roadmap_planner is not None):
             return
@@ -330,10 +328,10 @@ class _Run:
         if self.bridge is not None:
             self.bridge.stop()
         self.motion.on_valid = None
-        self.motion.on_checked = None
         if self.prm_filter is not None:
-            for k, v in self.prm_filter.figures().items():
+            for k, v in self.prm_filter.items():
                 self.filter_figures[k] = self.filter_figures.get(k, 0) + v
+            self.prm_filter = None
 
     def set_query(self, a0, a1) -> None:
         """The query's start and goal, for the milestone samplers' query bias."""

@@ -117,9 +117,6 @@ class LocalMotion(ob.MotionValidator):
         #: None, or called with the ends (a1, a2) of every valid motion, and of the valid part
         #: of a motion whose last valid state OMPL asked for (``bridge.CheckedGraph``)
         self.on_valid = None
-        #: None, or called with the verdict of every motion checked without a last valid
-        #: state (``prm_filter.ComponentFilter.checked``)
-        self.on_checked = None
 
     def _check(self, s1, s2, last_valid) -> bool:
         a1, a2 = self.chart.to_array(s1), self.chart.to_array(s2)
@@ -128,8 +125,6 @@ class LocalMotion(ob.MotionValidator):
         else:
             ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
                                                      last_valid is not None)
-        if last_valid is None and self.on_checked is not None:
-            self.on_checked(ok)
         if ok:
             if self.on_valid is not None:
                 self.on_valid(a1, a2)
