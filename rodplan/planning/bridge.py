@@ -174,11 +174,11 @@ class Bridge:
         if graph is None:
             return None
         self.looks += 1
-        A, lab, s, g = graph
+        vertices, lab, s, g = graph
         if lab[s] == lab[g]:
             self._next = int(self._n * BRIDGE_JOINED_GROWTH)
             return None
-        A = A()
+        A = vertices()  # read only when there is a gap to bridge
         Y = A * self.chart.w
         out = []
         for end in (s, g):
