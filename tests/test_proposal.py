@@ -158,3 +158,34 @@ def test_bench_script_runs(capsys):
     share = {r[1]: float(r[2].rstrip("%")) for r in rows}
     assert set(share) == {"uniform", "proposal"}
     assert share["proposal"] > 10 * share["uniform"]
+
+
+def test_sample_near_a_state_outside_the_box():
+    """OMPL's tree planners sample near their own states (``sampleNear``), and a state can lie
+    outside the sampling box: with B-connection the last valid state of an edge is an
+    equilibrium along the gripper's path, anywhere in the chart. The cube is then clipped to
+    the box around the box's nearest point (as OMPL's RealVectorStateSampler clips): the
+    sample is valid, inside the box and within the distance of that point in y (before, the
+    cube's bounds crossed and numpy's uniform raised, which ended the plan)."""
+    s, run, problem = _sampler()
+    h = problem.half_widths
+    near, out = ob.State(run.space), ob.State(run.space)
+    # a valid state close to the box's wall in one coordinate, moved far beyond that wall
+    V = []
+    for _ in range(100):
+        assert s.sample(out)
+        V.append(run.chart.to_array(out))
+    V = np.array(V)
+    k, i = np.unravel_index(np.argmax(np.abs(V) / h), V.shape)
+    a = V[k].copy()
+    a[i] = np.sign(a[i]) * (h[i] + 40.0)
+    run.chart.set_state(near, a)
+    d = 0.05 * run.space.getMaximumExtent()
+    c = np.clip(a, -h, h)
+    assert np.all(np.abs((V[k] - c) * run.chart.w) <= d)  # a valid state in the clipped cube
+    assert s.sampleNear(out, near, d)
+    assert run.checker.error is None
+    b = run.chart.to_array(out)
+    assert np.all(np.abs(b) <= h)
+    assert np.all(np.abs((b - c) * run.chart.w) <= d * (1 + 1e-12))
+    assert bool(run.checker.check(b[None, :])[0])

@@ -224,7 +224,10 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         return A, uniform
 
     def _sample_near(self, state, near, distance) -> bool:
-        c = self.chart.to_array(near)
+        # a planner's state can lie outside the box (with B the last valid state of an edge
+        # is an equilibrium along the gripper's path): the cube is then around the box's
+        # nearest point, clipped to the box (as OMPL's RealVectorStateSampler clips)
+        c = np.clip(self.chart.to_array(near), -self.h, self.h)
         d = distance / self.chart.w  # the cube in y, in chart units
         lo = np.maximum(c - d, -self.h)
         hi = np.minimum(c + d, self.h)
