@@ -118,47 +118,49 @@ def _prm_tags(run, planner):
     return out
 
 
-def test_prm_components_from_its_valid_motions_are_its_own():
+def _prmstar_components(monkeypatch, problem, cpu: float):
+    """(CheckedGraph's labels, PRMstar's own component tags, vertices) of the valid motions
+    after a PRMstar run of ``cpu`` seconds of CPU."""
+    from rodplan.planning import solve
+
+    made = []
+    real = solve.make_planner
+
+    def capture(*a, **k):
+        made.append(real(*a, **k))
+        return made[-1]
+
+    monkeypatch.setattr(solve, "make_planner", capture)
+    run = _Run(problem, check_resolution(problem, None), seed_rngs(3), None, None, False,
+               "PRMstar", escape=False)
+    seen = []
+    stop = run.bridge.stop
+
+    def keep():  # the graph before the run lets go of it
+        seen.append(run.bridge.checked)
+        stop()
+
+    run.bridge.stop = keep
+    run.solve_leg(problem.start, problem.goal, "PRMstar", {}, cpu, clock="cpu")
+    G = seen[0]
+    run.bridge.checked = G
+    run.bridge._checked_graph()  # the query's ends are vertices too (a look adds them)
+    tags = _prm_tags(run, made[-1])
+    keys = [p.tobytes() for p in G.points]
+    assert all(k in tags for k in keys)
+    return G.labels(), np.array([tags[k] for k in keys]), keys
+
+
+def test_prm_components_from_its_valid_motions_are_its_own(monkeypatch):
     """The components the bridge reads from PRM's valid motions (CheckedGraph) are those of
     PRM's own disjoint sets, on every vertex of its roadmap with an edge (PRMstar, which
     goes on growing the roadmap after its first path). Runs of 0.1 to 0.6 s of CPU, each
     compared: how far the roadmap has grown in a given CPU time depends on the machine, so at
     least one of them must have caught it in several components (at least 8 vertices)."""
-    from rodplan.planning import solve
-
     problem = load_problem(os.path.join(HERE, "data", "bridge_prm_components.yaml"))
     split = []
     for cpu in (0.1, 0.2, 0.3, 0.6):
-        made = []
-        real = solve.make_planner
-
-        def capture(*a, _made=made, _real=real, **k):
-            _made.append(_real(*a, **k))
-            return _made[-1]
-
-        run = _Run(problem, check_resolution(problem, None), seed_rngs(3), None, None, False,
-                   "PRMstar", escape=False)
-        seen = []
-        stop = run.bridge.stop
-
-        def keep(_run=run, _seen=seen, _stop=stop):  # the graph before the run lets go of it
-            _seen.append(_run.bridge.checked)
-            _stop()
-
-        run.bridge.stop = keep
-        solve.make_planner = capture
-        try:
-            run.solve_leg(problem.start, problem.goal, "PRMstar", {}, cpu, clock="cpu")
-        finally:
-            solve.make_planner = real
-        G = seen[0]
-        run.bridge.checked = G
-        run.bridge._checked_graph()  # the query's ends are vertices too (a look adds them)
-        tags = _prm_tags(run, made[-1])
-        keys = [p.tobytes() for p in G.points]
-        assert all(k in tags for k in keys)
-        mine = G.labels()
-        theirs = np.array([tags[k] for k in keys])
+        mine, theirs, keys = _prmstar_components(monkeypatch, problem, cpu)
         assert _same_partition(mine, theirs)
         if len(keys) >= 8 and len(set(theirs.tolist())) >= 2:
             split.append(cpu)
