@@ -130,7 +130,6 @@ def _prmstar_components(monkeypatch, problem, cpu: float):
         made.append(real(*a, **k))
         return made[-1]
 
-    monkeypatch.setattr(solve, "make_planner", capture)
     run = _Run(problem, check_resolution(problem, None), seed_rngs(3), None, None, False,
                "PRMstar", escape=False)
     seen = []
@@ -141,7 +140,9 @@ def _prmstar_components(monkeypatch, problem, cpu: float):
         stop()
 
     run.bridge.stop = keep
-    run.solve_leg(problem.start, problem.goal, "PRMstar", {}, cpu, clock="cpu")
+    with monkeypatch.context() as m:  # restored after each run
+        m.setattr(solve, "make_planner", capture)
+        run.solve_leg(problem.start, problem.goal, "PRMstar", {}, cpu, clock="cpu")
     G = seen[0]
     run.bridge.checked = G
     run.bridge._checked_graph()  # the query's ends are vertices too (a look adds them)
