@@ -127,6 +127,7 @@ def summary(result, problem=None) -> dict:
                     for e in getattr(result, "escapes", [])],
         "bridges": getattr(result, "bridges", None),
         "connection_filter": getattr(result, "connection_filter", None),
+        "growth": getattr(result, "growth", None),
         "state_checks": int(result.checks),
         "state_checks_per_s": result.checks_per_second,
         "motion_checks": int(result.motions),

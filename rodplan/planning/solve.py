@@ -45,9 +45,10 @@ from ..motion import LOCAL_CONNECTIONS, Checker, densify
 from ..problem import Problem
 from ..taskspace import goal_regions
 from ..tolerances import RECHECK_RTOL
-from . import bridge, prm_filter
+from . import bgrowth, bridge, prm_filter
 from ._ompl import ob, og, ou
-from .bconnection import set_b_planner
+from .bconnection import b_range, set_b_planner
+from .bgrowth import GROWTH_PLANNERS, Growth
 from .bridge import BRIDGE_PLANNERS, CHECKED_PLANNERS, Bridge
 from .clock import CpuWatch, Stopwatch, check_clock, ompl_limit
 from .escape import ESCAPE_SHARE, Escape, escape_rng
@@ -151,6 +152,9 @@ class PlanResult:
         connection_filter: PRM's connection filter in the last attempt (:mod:`.prm_filter`):
             {tried, skipped}, the neighbour pairs whose motion was checked and those skipped
             as already in one component; None for other planners.
+        growth: PRM's grown milestones with local connection B (:mod:`.bgrowth`): {tried,
+            grown, edges_reused}, the extensions tried, the milestones grown and the motions
+            to them answered from the record; None for other planners and A.
     """
 
     solved: bool
@@ -187,6 +191,7 @@ class PlanResult:
     escapes: list = field(default_factory=list)
     bridges: dict | None = None
     connection_filter: dict | None = None
+    growth: dict | None = None
 
     @property
     def checks_per_second(self) -> float:
@@ -259,12 +264,21 @@ class _Run:
         self.bridge = (Bridge(self.checker, self.chart, self.si, rng, self.query)
                        if planner_name in BRIDGE_PLANNERS and self.local_connection == "A"
                        and problem.dim == 6 and bridge.BRIDGE_PAIRS > 0 else None)
+        #: PRM's milestones grown from the query's components (bgrowth.py), with B
+        step = b_range(self.checker, self.chart) if self.local_connection == "B" else None
+        self.growth = (Growth(self.checker, self.strategy, problem.rod, self.chart, step,
+                              problem.half_widths, self.query)
+                       if planner_name in GROWTH_PLANNERS and step is not None
+                       and problem.dim == 6 and bgrowth.GROWTH_SHARE > 0 else None)
+        if self.growth is not None:
+            self.motion.grown = self.growth.edges
 
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart,
                                        self.proposal)
             s.near = self.query
             s.bridge = self.bridge
+            s.growth = self.growth
             self.samplers.append(s)  # OMPL holds it; keep the Python side alive too
             return s
 
@@ -286,6 +300,7 @@ class _Run:
                 valid = alloc(self.si)
                 if planner_name in VALID_BOUNCES:  # bounce targets: PRM's milestones are
                     valid.bridge = None  # its valid sampler's, and so are the bridges
+                    valid.growth = None  # and the grown milestones
                 s = ValidUniformStateSampler(space, valid)
                 self.samplers.append(s)
                 return s
@@ -316,6 +331,8 @@ class _Run:
         self.prm_filter = None
         if planner_name in FILTERED_PLANNERS and prm_filter.ENABLED:
             self.prm_filter = join_new_components(planner)
+        if self.growth is not None and self.roadmap_planner is None:
+            self.motion.on_valid = self.growth.start().add
         checked = planner_name in CHECKED_PLANNERS
         if self.bridge is None or (checked and self.roadmap_planner is not None):
             return
@@ -327,6 +344,8 @@ class _Run:
         kept in ``filter_figures``)."""
         if self.bridge is not None:
             self.bridge.stop()
+        if self.growth is not None:
+            self.growth.stop()
         self.motion.on_valid = None
         if self.prm_filter is not None:
             for k, v in self.prm_filter.items():
@@ -647,6 +666,8 @@ def _plan(problem, name, params, limit, seed, simplify, res, progress, simplify_
     result.escapes = run.escapes
     if run.bridge is not None:
         result.bridges = run.bridge.figures()
+    if run.growth is not None:
+        result.growth = run.growth.figures()
     if run.filter_figures:
         result.connection_filter = dict(run.filter_figures)
     if not raw:

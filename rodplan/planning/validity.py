@@ -114,13 +114,16 @@ class LocalMotion(ob.MotionValidator):
         self.chart = chart
         #: None, or the edges known valid for this problem (``roadmap.Known``)
         self.known = None
+        #: None, or the motions PRM's milestone growth checked (``bgrowth.GrownEdges``)
+        self.grown = None
         #: None, or called with the ends (a1, a2) of every valid motion, and of the valid part
         #: of a motion whose last valid state OMPL asked for (``bridge.CheckedGraph``)
         self.on_valid = None
 
     def _check(self, s1, s2, last_valid) -> bool:
         a1, a2 = self.chart.to_array(s1), self.chart.to_array(s2)
-        if self.known is not None and self.known.motion(a1, a2):
+        if (self.known is not None and self.known.motion(a1, a2)) or (
+                self.grown is not None and self.grown.motion(a1, a2)):
             ok = True
         else:
             ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
@@ -178,6 +181,8 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
         #: None, or the roadmap planners' component bridges (``bridge.Bridge``)
         self.bridge = None
+        #: None, or PRM's grown milestones with local connection B (``bgrowth.Growth``)
+        self.growth = None
         self._count = 0
         self._work = ob.State(si.getStateSpace())
 
@@ -187,6 +192,17 @@ class BatchValidStateSampler(ob.ValidStateSampler):
             P = self.bridge.points()
             if P is not None:  # handed out next, in order, before the checked batch's rest
                 self.queue.extendleft(P[::-1])
+        if self.growth is not None and self.growth.due(self._count):
+            t = self._valid()
+            if t is None:
+                return False
+            grown = self.growth.grow(t)
+            if grown is not None:  # else the target itself is the milestone
+                m, t = grown
+            self.chart.set_state(state, t)
+            if grown is not None:
+                self.growth.record(m, self.chart.to_array(state))
+            return True
         if self.near and QUERY_SHARE and self._count % QUERY_SHARE == 0:
             a = self.near[(self._count // QUERY_SHARE) % len(self.near)]
             self.chart.set_state(self._work, a)
@@ -198,6 +214,15 @@ class BatchValidStateSampler(ob.ValidStateSampler):
                     # a centre too: the proposal's draws around it lead farther out
                     self.proposal.add(self.chart.to_array(state)[None, :])
                 return True
+        a = self._valid()
+        if a is None:
+            return False
+        self.chart.set_state(state, a)
+        return True
+
+    def _valid(self) -> np.ndarray | None:
+        """The next valid state of the checked batches (a new batch when none is left), or
+        None after SAMPLE_MAX_BATCHES batches without one."""
         for _ in range(SAMPLE_MAX_BATCHES):
             if self.queue:
                 break
@@ -206,10 +231,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
             self.queue.extend(A[ok])
             if self.proposal is not None:
                 self.proposal.add(A[ok & uniform])
-        if not self.queue:
-            return False
-        self.chart.set_state(state, self.queue.popleft())
-        return True
+        return self.queue.popleft() if self.queue else None
 
     def _draw(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """k candidates and which of them are uniform: uniform in the box, a share of them

@@ -1,0 +1,154 @@
+"""PRM's milestones grown out of its start's and goal's components, with local connection B.
+
+Why. With B-connection a roadmap edge is a continuation along the straight line in the
+gripper's space (paper section 5.5); a B motion check costs about a hundred times an A one
+(0.02-0.16 s of CPU), and two stable states more than a few tens of chart units apart are
+seldom B-connected (the paper's Fig. 7). PRM's milestones are independent samples of the
+stable set, each joined to its nearest milestones by checked B-edges: on the far problems of
+``c1,0.7,1.6-far-free-r0-B`` a run of 10 s of CPU tried 100-250 B-edges and solved 5 of 20,
+where RRTConnect, whose trees grow from the start and the goal by edges it has just checked,
+needs 24-320 B-edges.
+
+What. Some of PRM's milestones (:data:`GROWTH_SHARE`) are grown, in turn from the start's and
+from the goal's component of the roadmap (:class:`bridge.CheckedGraph`, the components of the
+motions the motion validator found valid): a valid state t is drawn as any milestone is, the
+component's milestone m nearest to it (in the planner's coordinates y = w a) is taken, and the
+B motion check runs from m toward the point at most :func:`bconnection.b_range` from m on the
+segment to t (RRT's extension step, Kuffner and LaValle 2000). The end of the valid part of
+that motion (the whole motion, or OMPL's last valid state) is the milestone handed to PRM, and
+the motion from m to it is recorded as checked (:class:`GrownEdges`): PRM then checks the
+milestone's motions to its nearest neighbours as always (its connection filter skips those in
+a component it has joined), and the one to m is answered from the record, without a second
+continuation. A B-edge is the same curve read from either end (the branch of tip(a) = beta(s)
+through a stable state is unique, J(1) being invertible there), so the record answers both
+directions. Nothing else is trusted: the path's edges are made again in full and re-checked
+by plan().
+
+Only PRM (``GROWTH_PLANNERS``), with local connection B, planning a fresh roadmap (not a
+stored one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..mechanics import Rod
+from ..motion import Checker
+from .bridge import CheckedGraph
+from .space import Chart
+
+#: the planners whose milestones are grown with local connection B
+GROWTH_PLANNERS = frozenset({"PRM"})
+#: of every GROWTH_EVERY milestones the sampler hands out, GROWTH_SHARE are grown (0: none,
+#: ``scripts/bench_classes.py --no-growth``); the others are the query bias's
+#: (``validity.QUERY_SHARE``, the same count) and uniform ones
+GROWTH_EVERY = 3
+GROWTH_SHARE = 2
+#: OMPL's test of a partly valid motion (lastValid.second > epsilon: its valid part is used)
+EPSILON = float(np.finfo(float).eps)
+
+
+class GrownEdges:
+    """The motions the growth checked valid, as the motion validator reads OMPL's states: a
+    set of unordered pairs of chart points (their bytes). ``hits`` counts the answers given."""
+
+    def __init__(self):
+        self.pairs: set[bytes] = set()
+        self.hits = 0
+
+    @staticmethod
+    def _key(a0: np.ndarray, a1: np.ndarray) -> bytes:
+        k0, k1 = a0.tobytes(), a1.tobytes()
+        return k0 + k1 if k0 <= k1 else k1 + k0
+
+    def add(self, a0: np.ndarray, a1: np.ndarray) -> None:
+        self.pairs.add(self._key(a0, a1))
+
+    def motion(self, a0: np.ndarray, a1: np.ndarray) -> bool:
+        if self._key(a0, a1) in self.pairs:
+            self.hits += 1
+            return True
+        return False
+
+
+class Growth:
+    """Grown milestones for one planner (:meth:`start` before each query, :meth:`stop` after);
+    the milestone sampler calls :meth:`due` for each milestone and, when due, :meth:`grow`.
+
+    Args:
+        checker: the problem's Checker.
+        strategy: the local connection (B's ``check_motion``).
+        rod: the rod.
+        chart: the planning coordinates.
+        step: the longest extension, in y (``bconnection.b_range``).
+        half_widths: the sampling box (a grown milestone outside it is not handed out).
+        query: the query's start and goal (chart points; the run's list, kept up to date).
+    """
+
+    def __init__(self, checker: Checker, strategy, rod: Rod, chart: Chart, step: float,
+                 half_widths: np.ndarray, query: list):
+        self.checker = checker
+        self.strategy = strategy
+        self.rod = rod
+        self.chart = chart
+        self.step = float(step)
+        self.h = np.asarray(half_widths, dtype=float)
+        self.query = query
+        self.edges = GrownEdges()
+        #: the valid motions of the current query (fed by the motion validator), or None
+        self.graph: CheckedGraph | None = None
+        self._side = 0
+        #: figures: extensions tried, milestones grown
+        self.tried = 0
+        self.grown = 0
+
+    def start(self) -> CheckedGraph:
+        self.graph = CheckedGraph()
+        return self.graph
+
+    def stop(self) -> None:
+        self.graph = None
+
+    def figures(self) -> dict:
+        return {"tried": self.tried, "grown": self.grown, "edges_reused": self.edges.hits}
+
+    def due(self, count: int) -> bool:
+        """Whether the sampler's ``count``-th milestone is to be grown: GROWTH_SHARE of every
+        GROWTH_EVERY, the last ones of each GROWTH_EVERY left (where the query bias's
+        multiples of ``validity.QUERY_SHARE`` fall when the two are equal)."""
+        if self.graph is None or len(self.query) != 2:
+            return False
+        return (count - 1) % GROWTH_EVERY < GROWTH_SHARE
+
+    def grow(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(m, a): the milestone m of the start's or the goal's component (in turn) nearest
+        to the valid state ``target`` and the end a of the valid part of the B motion from m
+        toward it (at most ``step`` in y), or None (start and goal joined, nothing valid,
+        or a outside the box)."""
+        G, w = self.graph, self.chart.w
+        # as the motion validator reads them from OMPL's states (y = w a and back)
+        s, g = (G.vertex(np.asarray(a, dtype=float) * w / w) for a in self.query)
+        n = len(G.parent)  # PRM's other threads may add motions meanwhile
+        lab = G.labels(n)
+        if lab[s] == lab[g]:
+            return None
+        self._side ^= 1
+        members = np.flatnonzero(lab == lab[(s, g)[self._side]])
+        P = np.array([G.points[i] for i in members])
+        d = np.linalg.norm((P - target) * w, axis=1)
+        i = int(np.argmin(d))
+        m = P[i]
+        end = m + (target - m) * min(1.0, self.step / d[i]) if d[i] > 0 else target
+        self.tried += 1
+        ok, last, t = self.strategy.check_motion(self.checker, self.rod, m, end, True)
+        a = end if ok else last
+        if a is None or t <= EPSILON or np.any(np.abs(a) > self.h):
+            return None
+        self.grown += 1
+        return m, np.asarray(a, dtype=float)
+
+    def record(self, m: np.ndarray, a: np.ndarray) -> None:
+        """The motion from m to a (as OMPL holds a) was checked valid."""
+        self.edges.add(m, a)
+        if self.graph is not None:
+            self.graph.add(m, a)

@@ -1,0 +1,99 @@
+"""PRM's milestones grown from its start's and goal's components with local connection B
+(``rodplan/planning/bgrowth.py``): a grown milestone is joined to the component's milestone it
+grew from by a motion the growth checked, and the record answers PRM's check of that motion in
+either direction. The record is held to the accurate continuation (``b_edge`` in full:
+``b_connect`` at 1e-10, every point tested), run from each end independently.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rodplan.motion import LOCAL_CONNECTIONS, Checker, b_edge
+from rodplan.planning import plan
+from rodplan.planning.bconnection import b_range
+from rodplan.planning.bgrowth import GrownEdges, Growth
+from rodplan.planning.metric import chart_scale
+from rodplan.planning.space import Chart
+from rodplan.problem import problem_from_dict
+from rodplan.problem_classes import class_name, make_problem
+
+
+@pytest.fixture(scope="module")
+def far_b():
+    """Problem 0 of the class of far pairs of c = (1, 0.7, 1.6), B, seed 0."""
+    name = class_name((1.0, 0.7, 1.6), "far", "free", 0.0, "B")
+    return problem_from_dict(make_problem(name, 0, 0))
+
+
+def test_grown_edges_are_unordered_pairs():
+    E = GrownEdges()
+    a, b, c = np.arange(6.0), np.arange(6.0) + 1.0, np.arange(6.0) + 2.0
+    E.add(a, b)
+    assert E.motion(a, b) and E.motion(b, a)
+    assert not E.motion(a, c) and not E.motion(b, c)
+    assert E.hits == 2
+
+
+def test_grown_milestones_are_b_connected_both_ways(far_b):
+    """Milestones grown from the start's and the goal's components, in turn: each lies in the
+    box and in the component of the milestone it grew from, and the accurate continuation
+    B-connects the two from either end (a grown milestone that ends a partly valid motion is
+    where alpha took it, not on the segment in the chart)."""
+    p = far_b
+    checker = Checker(p.freeconf, 0.5)
+    w = chart_scale(p.rod, p.moment_max, p.force_max, "stable")
+    chart = Chart(p.moment_max, p.force_max, w, half_widths=p.half_widths)
+    step = b_range(checker, chart)
+    growth = Growth(checker, LOCAL_CONNECTIONS["B"], p.rod, chart, step, p.half_widths,
+                    [p.start, p.goal])
+    G = growth.start()
+    assert growth.due(1) and growth.due(2) and not growth.due(3)  # 2 of every 3
+    rng = np.random.default_rng(3)
+    A = rng.uniform(-p.half_widths, p.half_widths, size=(4000, 6))
+    targets = A[p.freeconf.check_batch(A)[0]][:8]
+    assert len(targets) == 8
+    grown = []
+    for t in targets:
+        r = growth.grow(t)
+        if r is None:
+            continue
+        m, a = r
+        assert np.all(np.abs(a) <= p.half_widths)
+        growth.record(m, a)
+        grown.append((m, a))
+    assert len(grown) >= 4, growth.figures()
+    ends = [G.find(G.vertex(p.start)), G.find(G.vertex(p.goal))]
+    sides = set()
+    for m, a in grown:
+        root = G.find(G.vertex(m))
+        assert root in ends and G.find(G.vertex(a)) == root
+        sides.add(root)
+        assert growth.edges.motion(m, a) and growth.edges.motion(a, m)
+        for a0, a1 in ((m, a), (a, m)):
+            e = b_edge(checker, p.rod, a0, a1)
+            assert e.connected, e.reason
+    assert sides == set(ends)  # both components grew
+
+
+@pytest.mark.parametrize("growth_share", [2, 0])
+def test_prm_b_plan_with_grown_milestones(far_b, growth_share, monkeypatch):
+    """PRM on the far B problem: with the growth its motions to grown milestones are answered
+    from the record (``growth`` figures), and every edge of the path is B-connected by the
+    accurate continuation; without it (GROWTH_SHARE 0) there are no figures."""
+    from rodplan.planning import bgrowth
+
+    monkeypatch.setattr(bgrowth, "GROWTH_SHARE", growth_share)
+    r = plan(far_b, planner="PRM", time_limit=30.0 if growth_share else 0.5, seed=1,
+             simplify=False, clock="cpu")
+    if not growth_share:
+        assert r.growth is None
+        return
+    assert r.exact, r.message
+    assert r.growth["grown"] >= 1 and r.growth["edges_reused"] >= 1, r.growth
+    checker = Checker(far_b.freeconf, r.resolution)
+    for a0, a1 in zip(r.waypoints[:-1], r.waypoints[1:], strict=True):
+        e = b_edge(checker, far_b.rod, a0, a1)
+        assert e.connected, e.reason
+    assert far_b.freeconf.check_batch(r.path)[0].all()
