@@ -91,6 +91,11 @@ def main(argv=None) -> None:
         b = run.bridge
         print(f"component bridges (planning/bridge.py): {b.looks} looks at the graph, "
               f"{b.lines} lines checked, {b.bridges} valid")
+    if run.growth is not None:
+        g = run.growth.figures()
+        print(f"grown milestones (planning/bgrowth.py): {g['tried']} extensions tried, "
+              f"{g['grown']} milestones grown, {g['edges_reused']} motions answered from "
+              "the record")
     if run.filter_figures:
         f = run.filter_figures
         print(f"connection filter (planning/prm_filter.py): {f['tried']} neighbour pairs "

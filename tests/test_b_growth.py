@@ -45,9 +45,8 @@ def test_grown_milestones_are_b_connected_both_ways(far_b):
     checker = Checker(p.freeconf, 0.5)
     w = chart_scale(p.rod, p.moment_max, p.force_max, "stable")
     chart = Chart(p.moment_max, p.force_max, w, half_widths=p.half_widths)
-    step = b_range(checker, chart)
-    growth = Growth(checker, LOCAL_CONNECTIONS["B"], p.rod, chart, step, p.half_widths,
-                    [p.start, p.goal])
+    growth = Growth(checker, LOCAL_CONNECTIONS["B"], p.rod, chart, b_range(checker, chart),
+                    p.half_widths, [p.start, p.goal])
     G = growth.start()
     assert growth.due(1) and growth.due(2) and not growth.due(3)  # 2 of every 3
     rng = np.random.default_rng(3)

@@ -13,8 +13,9 @@ What. Some of PRM's milestones (:data:`GROWTH_SHARE`) are grown, in turn from th
 from the goal's component of the roadmap (:class:`bridge.CheckedGraph`, the components of the
 motions the motion validator found valid): a valid state t is drawn as any milestone is, the
 component's milestone m nearest to it (in the planner's coordinates y = w a) is taken, and the
-B motion check runs from m toward the point at most :func:`bconnection.b_range` from m on the
-segment to t (RRT's extension step, Kuffner and LaValle 2000). The end of the valid part of
+B motion check runs from m toward the point at most GROWTH_STEP times the B-edges' range
+(:func:`bconnection.b_range`) from m on the segment to t (RRT's extension step, Kuffner and
+LaValle 2000). The end of the valid part of
 that motion (the whole motion, or OMPL's last valid state) is the milestone handed to PRM, and
 the motion from m to it is recorded as checked (:class:`GrownEdges`): PRM then checks the
 milestone's motions to its nearest neighbours as always (its connection filter skips those in
@@ -44,6 +45,11 @@ GROWTH_PLANNERS = frozenset({"PRM"})
 #: (``validity.QUERY_SHARE``, the same count) and uniform ones
 GROWTH_EVERY = 3
 GROWTH_SHARE = 2
+#: the longest extension, as a share of the B-edges' range (``bconnection.b_range``): on
+#: problems 0-19 of ``c1,0.7,1.6-far-free-r0-B`` and ``-near-`` (PRM, 10 s of CPU) 1 solved
+#: 18 and 18, 0.5 solved 20 and 20 (35 of 35 far and 40 of 40 near in two runs), 0.25 18
+#: and 20 (README, "PRM's milestones grown with B")
+GROWTH_STEP = 0.5
 #: OMPL's test of a partly valid motion (lastValid.second > epsilon: its valid part is used)
 EPSILON = float(np.finfo(float).eps)
 
@@ -80,18 +86,19 @@ class Growth:
         strategy: the local connection (B's ``check_motion``).
         rod: the rod.
         chart: the planning coordinates.
-        step: the longest extension, in y (``bconnection.b_range``).
+        reach: the B-edges' range in y (``bconnection.b_range``); the longest extension is
+            GROWTH_STEP times it.
         half_widths: the sampling box (a grown milestone outside it is not handed out).
         query: the query's start and goal (chart points; the run's list, kept up to date).
     """
 
-    def __init__(self, checker: Checker, strategy, rod: Rod, chart: Chart, step: float,
+    def __init__(self, checker: Checker, strategy, rod: Rod, chart: Chart, reach: float,
                  half_widths: np.ndarray, query: list):
         self.checker = checker
         self.strategy = strategy
         self.rod = rod
         self.chart = chart
-        self.step = float(step)
+        self.step = GROWTH_STEP * float(reach)
         self.h = np.asarray(half_widths, dtype=float)
         self.query = query
         self.edges = GrownEdges()

@@ -265,10 +265,10 @@ class _Run:
                        if planner_name in BRIDGE_PLANNERS and self.local_connection == "A"
                        and problem.dim == 6 and bridge.BRIDGE_PAIRS > 0 else None)
         #: PRM's milestones grown from the query's components (bgrowth.py), with B
-        step = b_range(self.checker, self.chart) if self.local_connection == "B" else None
-        self.growth = (Growth(self.checker, self.strategy, problem.rod, self.chart, step,
+        reach = b_range(self.checker, self.chart) if self.local_connection == "B" else None
+        self.growth = (Growth(self.checker, self.strategy, problem.rod, self.chart, reach,
                               problem.half_widths, self.query)
-                       if planner_name in GROWTH_PLANNERS and step is not None
+                       if planner_name in GROWTH_PLANNERS and reach is not None
                        and problem.dim == 6 and bgrowth.GROWTH_SHARE > 0 else None)
         if self.growth is not None:
             self.motion.grown = self.growth.edges
