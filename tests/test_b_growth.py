@@ -76,19 +76,12 @@ def test_grown_milestones_are_b_connected_both_ways(far_b):
     assert sides == set(ends)  # both components grew
 
 
-@pytest.mark.parametrize("growth_share", [2, 0])
-def test_prm_b_plan_with_grown_milestones(far_b, growth_share, monkeypatch):
-    """PRM on the far B problem: with the growth its motions to grown milestones are answered
+@pytest.mark.parametrize("planner", ["PRM", "LazyPRM"])
+def test_b_plan_with_grown_milestones(far_b, planner):
+    """PRM and LazyPRM on the far B problem: their motions to grown milestones are answered
     from the record (``growth`` figures), and every edge of the path is B-connected by the
-    accurate continuation; without it (GROWTH_SHARE 0) there are no figures."""
-    from rodplan.planning import bgrowth
-
-    monkeypatch.setattr(bgrowth, "GROWTH_SHARE", growth_share)
-    r = plan(far_b, planner="PRM", time_limit=30.0 if growth_share else 0.5, seed=1,
-             simplify=False, clock="cpu")
-    if not growth_share:
-        assert r.growth is None
-        return
+    accurate continuation."""
+    r = plan(far_b, planner=planner, time_limit=30.0, seed=1, simplify=False, clock="cpu")
     assert r.exact, r.message
     assert r.growth["grown"] >= 1 and r.growth["edges_reused"] >= 1, r.growth
     checker = Checker(far_b.freeconf, r.resolution)
@@ -96,3 +89,11 @@ def test_prm_b_plan_with_grown_milestones(far_b, growth_share, monkeypatch):
         e = b_edge(checker, far_b.rod, a0, a1)
         assert e.connected, e.reason
     assert far_b.freeconf.check_batch(r.path)[0].all()
+
+
+def test_no_growth_without_its_share_or_for_other_planners(far_b, monkeypatch):
+    from rodplan.planning import bgrowth
+
+    assert plan(far_b, planner="RRTConnect", time_limit=0.3, seed=1, clock="cpu").growth is None
+    monkeypatch.setattr(bgrowth, "GROWTH_SHARE", 0)
+    assert plan(far_b, planner="PRM", time_limit=0.3, seed=1, clock="cpu").growth is None

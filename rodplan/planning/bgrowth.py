@@ -1,4 +1,5 @@
-"""PRM's milestones grown out of its start's and goal's components, with local connection B.
+"""PRM's and LazyPRM's milestones grown out of the start's and goal's components, with local
+connection B.
 
 Why. With B-connection a roadmap edge is a continuation along the straight line in the
 gripper's space (paper section 5.5); a B motion check costs about a hundred times an A one
@@ -25,8 +26,14 @@ through a stable state is unique, J(1) being invertible there), so the record an
 directions. Nothing else is trusted: the path's edges are made again in full and re-checked
 by plan().
 
-Only PRM (``GROWTH_PLANNERS``), with local connection B, planning a fresh roadmap (not a
-stored one).
+LazyPRM (the same sampler) grows its milestones the same way: it joins each to its nearest
+milestones without checking, and the motion to the one it grew from is answered from the
+record when a candidate path uses it. On the 96 B classes x problems 0-2 (10 s of CPU each)
+LazyPRM solved 281 of 288 with the growth and 272 without (11 only with, 2 only without),
+383 against 495 s of planning CPU in all.
+
+Only PRM and LazyPRM (``GROWTH_PLANNERS``), with local connection B, planning a fresh
+roadmap (not a stored one).
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from .bridge import CheckedGraph
 from .space import Chart
 
 #: the planners whose milestones are grown with local connection B
-GROWTH_PLANNERS = frozenset({"PRM"})
+GROWTH_PLANNERS = frozenset({"PRM", "LazyPRM"})
 #: of every GROWTH_EVERY milestones the sampler hands out, GROWTH_SHARE are grown (0: none,
 #: ``scripts/bench_classes.py --no-growth``); the others are the query bias's
 #: (``validity.QUERY_SHARE``, the same count) and uniform ones
@@ -47,8 +54,8 @@ GROWTH_EVERY = 3
 GROWTH_SHARE = 2
 #: the longest extension, as a share of the B-edges' range (``bconnection.b_range``): on
 #: problems 0-19 of ``c1,0.7,1.6-far-free-r0-B`` and ``-near-`` (PRM, 10 s of CPU) 1 solved
-#: 18 and 18, 0.5 solved 20 and 20 (35 of 35 far and 40 of 40 near in two runs), 0.25 18
-#: and 20 (README, "PRM's milestones grown with B")
+#: 18 and 18, 0.5 20 and 20 in each of two runs, 1/3 20 and 20, 0.25 18 and 20 (README,
+#: "PRM's milestones grown with B")
 GROWTH_STEP = 0.5
 #: OMPL's test of a partly valid motion (lastValid.second > epsilon: its valid part is used)
 EPSILON = float(np.finfo(float).eps)

@@ -114,7 +114,7 @@ class LocalMotion(ob.MotionValidator):
         self.chart = chart
         #: None, or the edges known valid for this problem (``roadmap.Known``)
         self.known = None
-        #: None, or the motions PRM's milestone growth checked (``bgrowth.GrownEdges``)
+        #: None, or the motions the milestone growth checked (``bgrowth.GrownEdges``)
         self.grown = None
         #: None, or called with the ends (a1, a2) of every valid motion, and of the valid part
         #: of a motion whose last valid state OMPL asked for (``bridge.CheckedGraph``)
@@ -181,7 +181,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
         #: None, or the roadmap planners' component bridges (``bridge.Bridge``)
         self.bridge = None
-        #: None, or PRM's grown milestones with local connection B (``bgrowth.Growth``)
+        #: None, or PRM's and LazyPRM's grown milestones with B (``bgrowth.Growth``)
         self.growth = None
         self._count = 0
         self._work = ob.State(si.getStateSpace())
