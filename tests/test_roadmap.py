@@ -160,8 +160,8 @@ def test_same_problem_trusts_stored_edges_only(built):
     run = _Run(problem, g.resolution, seed_rngs(0), None, None, False, "PRM")
     pd = rm.read_for(R, "PRM", run)
     assert run.checker.checks == 0 and pd.numEdges() == len(g.edges)
-    known = run.motion.known
-    assert known is run.validity.known is not None
+    known = run.validity.known
+    assert known is not None and run.motion.known == [known]
     V, E, _ = rm.graph_of(pd, run.chart)
     stored = {tuple(sorted(e)) for e in E.tolist()}
     i, j = g.edges[0]
@@ -176,7 +176,7 @@ def test_same_problem_trusts_stored_edges_only(built):
     blocked = problem.replace(obstacles=(Obstacle.sphere(0.05, T),))
     run2 = _Run(blocked, g.resolution, seed_rngs(0), None, None, False, "LazyPRM")
     rm.read_for(rm.load(str(tmp / "rm"), blocked), "LazyPRM", run2)
-    assert run2.motion.known is None and run2.validity.known is None
+    assert run2.motion.known == [] and run2.validity.known is None
 
 
 @pytest.mark.slow

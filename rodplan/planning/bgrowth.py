@@ -44,6 +44,7 @@ from ..mechanics import Rod
 from ..motion import Checker
 from .bridge import CheckedGraph
 from .space import Chart
+from .validity import EPSILON
 
 #: the planners whose milestones are grown with local connection B
 GROWTH_PLANNERS = frozenset({"PRM", "LazyPRM"})
@@ -57,8 +58,6 @@ GROWTH_SHARE = 2
 #: 18 and 18, 0.5 20 and 20 in each of two runs, 1/3 20 and 20, 0.25 18 and 20 (README,
 #: "PRM's milestones grown with B")
 GROWTH_STEP = 0.5
-#: OMPL's test of a partly valid motion (lastValid.second > epsilon: its valid part is used)
-EPSILON = float(np.finfo(float).eps)
 
 
 class GrownEdges:
@@ -140,8 +139,7 @@ class Growth:
         toward it (at most ``step`` in y), or None (start and goal joined, nothing valid,
         or a outside the box)."""
         G, w = self.graph, self.chart.w
-        # as the motion validator reads them from OMPL's states (y = w a and back)
-        s, g = (G.vertex(np.asarray(a, dtype=float) * w / w) for a in self.query)
+        s, g = G.ends(self.query, w)
         n = len(G.parent)  # PRM's other threads may add motions meanwhile
         lab = G.labels(n)
         if lab[s] == lab[g]:

@@ -111,6 +111,12 @@ class CheckedGraph:
         if i != j:
             self.parent[max(i, j)] = min(i, j)
 
+    def ends(self, query: list, w: np.ndarray) -> tuple[int, int]:
+        """The vertices of the query's start and goal (chart points), as the motion validator
+        reads them from OMPL's states (y = w a and back)."""
+        s, g = (self.vertex(np.asarray(a, dtype=float) * w / w) for a in query)
+        return s, g
+
     def labels(self, n: int | None = None) -> np.ndarray:
         """The component (its least vertex) of vertices 0 .. n - 1 (default: all)."""
         n = len(self.parent) if n is None else n
@@ -216,9 +222,8 @@ class Bridge:
         """The same from the valid motions seen (the query's ends as vertices)."""
         if len(self.query) != 2:
             return None
-        G, w = self.checked, self.chart.w
-        # as the motion validator reads them from OMPL's states (y = w a and back)
-        s, g = (G.vertex(np.asarray(a, dtype=float) * w / w) for a in self.query)
+        G = self.checked
+        s, g = G.ends(self.query, self.chart.w)
         # the first n vertices: PRM's solution thread may add a goal milestone (and motions)
         # meanwhile; a union always points to the lesser vertex, so their roots are below n
         n = len(G.parent)

@@ -502,7 +502,8 @@ def read_for(roadmap: Roadmap, name: str, run):
                                 f"{' or '.join(ROADMAP_PLANNERS)}")
     pd = roadmap.read(run.si)
     if roadmap.same_obstacles and run.checker.extra is None:
-        run.validity.known = run.motion.known = Known(pd, run.chart)
+        run.validity.known = Known(pd, run.chart)
+        run.motion.known.append(run.validity.known)
     elif name == "PRM":
         pd = checked_planner_data(pd, run.si, run.chart, run.space, run.checker)
     return pd

@@ -273,7 +273,7 @@ class _Run:
                        if planner_name in GROWTH_PLANNERS and reach is not None
                        and problem.dim == 6 and bgrowth.GROWTH_SHARE > 0 else None)
         if self.growth is not None:
-            self.motion.grown = self.growth.edges
+            self.motion.known.append(self.growth.edges)
 
         def alloc(si):
             s = BatchValidStateSampler(si, self.checker, problem.half_widths, rng, self.chart,

@@ -112,18 +112,17 @@ class LocalMotion(ob.MotionValidator):
         self.strategy = strategy
         self.rod = rod
         self.chart = chart
-        #: None, or the edges known valid for this problem (``roadmap.Known``)
-        self.known = None
-        #: None, or the motions the milestone growth checked (``bgrowth.GrownEdges``)
-        self.grown = None
+        #: the stores of motions known valid for this problem, each with ``motion(a1, a2)``:
+        #: a stored roadmap's edges (``roadmap.Known``), the milestone growth's
+        #: (``bgrowth.GrownEdges``)
+        self.known: list = []
         #: None, or called with the ends (a1, a2) of every valid motion, and of the valid part
         #: of a motion whose last valid state OMPL asked for (``bridge.CheckedGraph``)
         self.on_valid = None
 
     def _check(self, s1, s2, last_valid) -> bool:
         a1, a2 = self.chart.to_array(s1), self.chart.to_array(s2)
-        if (self.known is not None and self.known.motion(a1, a2)) or (
-                self.grown is not None and self.grown.motion(a1, a2)):
+        if any(k.motion(a1, a2) for k in self.known):
             ok = True
         else:
             ok, last, t = self.strategy.check_motion(self.checker, self.rod, a1, a2,
