@@ -52,13 +52,18 @@ def collision_result(collision, pos: np.ndarray, tip: np.ndarray) -> FreeConfRes
     return FreeConfResult(True, tip, "valid")
 
 
-def without_collisions(collision, ok: np.ndarray, pos: np.ndarray) -> np.ndarray:
+def without_collisions(collision, ok: np.ndarray, pos: np.ndarray,
+                       self_hit: np.ndarray | None = None) -> np.ndarray:
     """ok with the rows whose centre line ``pos`` collides turned False (in place; the checker
     runs on the rows still ok only; no checker: ok unchanged). FREECONF's last test, for the
-    3-D and the planar rod."""
+    3-D and the planar rod. ``self_hit``: the rows' self-collision flags if the shapes kernel
+    computed them (``RodCollision.self_rows``); then only obstacles are tested here."""
     if collision is not None and ok.any():
         idx = np.flatnonzero(ok)
-        ok[idx] = ~collision.collides_batch(pos[idx])
+        if self_hit is None:
+            ok[idx] = ~collision.collides_batch(pos[idx])
+        else:
+            ok[idx] = ~collision.collides_batch(pos[idx], self_hit=self_hit[idx])
     return ok
 
 
@@ -164,12 +169,20 @@ class FreeConf(ValidityTest):
         return np.array([max(self.n_nodes, self.collision.nodes_for(k)) for k in kappa.tolist()])
 
     def _check_rows(self, A: np.ndarray, nodes: int, screen: bool):
-        # the chart test, then the verdict (the cheapest tests first) run in one kernel call
-        ok, _, tips, pos = self.rod.shapes(A, nodes, screen=screen)
+        # the chart test, then the verdict (the cheapest tests first) and, where the checker
+        # has one to fuse, the self-collision test of the stable rows, in one kernel call
+        fused = getattr(self.collision, "self_rows", None)
+        line_test = fused(nodes) if fused is not None else None
+        self_hit = None
+        if line_test is None:
+            ok, _, tips, pos = self.rod.shapes(A, nodes, screen=screen)
+        else:
+            ok, _, tips, pos, self_hit = self.rod.shapes(A, nodes, screen=screen,
+                                                         line_test=line_test)
         if self.strain is not None and ok.any():
             idx = np.flatnonzero(ok)
             ok[idx] = ~self.strain.exceeds(A[idx], pos[idx])
-        return without_collisions(self.collision, ok, pos), tips
+        return without_collisions(self.collision, ok, pos, self_hit), tips
 
     def clearance(self, a):
         """The rod's clearance at a stable chart point (``rodplan.collision.Clearance``: to the

@@ -166,13 +166,16 @@ class Checker:
             ok = self._check_motion_points(P)
             bad = np.flatnonzero(~ok)
             return int(bad[0]) if len(bad) else -1
-        coarse = np.unique(np.r_[np.arange(self.stride - 1, n, self.stride), n - 1])
+        in_coarse = np.zeros(n, dtype=bool)
+        in_coarse[self.stride - 1::self.stride] = True
+        in_coarse[n - 1] = True
+        coarse = np.flatnonzero(in_coarse)
         ok = self._check_motion_points(P[coarse])
         bad = np.flatnonzero(~ok)
         if len(bad) and not need_first:
             return int(coarse[bad[0]])
         end = int(coarse[bad[0]]) if len(bad) else n  # rows >= end need no check
-        rest = np.setdiff1d(np.arange(end), coarse, assume_unique=True)
+        rest = np.flatnonzero(~in_coarse[:end])
         if len(rest):
             ok_rest = self._check_motion_points(P[rest])
             bad_rest = np.flatnonzero(~ok_rest)

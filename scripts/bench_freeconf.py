@@ -18,7 +18,13 @@ only stable points reach the collision tests). The parts:
 Obstacles are random boxes, spheres, cylinders, capsules and meshes (a 12-triangle cube and an
 8-triangle octahedron) in the rod's reach; the fraction of points that collide is printed. The
 last row has 20 obstacles three times larger, a cluttered scene where the narrow phase works.
-Run from the repository root (about 20 s)::
+
+The last table times ``check_batch`` on the points of motions (34 points along a short
+segment from each stable point, batches of 9 and 25 as the motion validator's two batches,
+without the screening pass) with the self-collision test run inside the shapes kernel
+(``RodCollision.self_rows``, the default) and after it in a second kernel call, alternately
+batch by batch on 1 and on 2 kernel threads, so both see the same machine. Run from the
+repository root (about 30 s)::
 
     python scripts/bench_freeconf.py [--stable 300] [--radius 0.01] [--seed 0]
 """
@@ -34,6 +40,7 @@ from scipy.spatial.transform import Rotation
 import rodplan
 from rodplan.collision import Obstacle, RodCollision, curvature_bound
 from rodplan.freeconf import FreeConf
+from rodplan.threads import set_threads
 
 CUBE_V = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
 CUBE_F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
@@ -140,6 +147,44 @@ def main():
         label = f"{count}" if scale == 1 else f"{count} (x{scale:g})"
         print(f"{label:>9}  {hit:7.0%}  {t_obs:10.1f} us  {(t_self + t_obs) / t_stab:14.3f}  "
               f"{t_check:10.1f}  {t_check / t_stab:10.2f}  {t_batch:10.1f}")
+    motion_batches(rod, S, rng)
+
+
+def motion_batches(rod, S, rng, repeat=3):
+    """check_batch on motion points: the self-collision test inside the shapes kernel
+    against after it, alternately (module docstring)."""
+    fused = FreeConf(rod, RodCollision(rod.radius, rod.length))
+    apart_col = RodCollision(rod.radius, rod.length)
+    apart_col.self_rows = lambda n: None  # the second kernel call (collides_batch)
+    apart = FreeConf(rod, apart_col)
+    segs = []
+    for a in S:
+        d = rng.normal(size=6)
+        d /= np.linalg.norm(d)
+        segs.append(a + np.linspace(0.05, 1.5, 34)[:, None] * d * np.r_[0.3, 0.3, 0.3, 3, 3, 3])
+    print()
+    print("motion points (no screening): us per point, self-collision test inside the shapes "
+          "kernel / in a second call")
+    for threads in (1, 2):
+        set_threads(threads)
+        for size in (9, 25):
+            t = {"fused": np.inf, "apart": np.inf}
+            for _ in range(repeat):
+                acc = {"fused": 0.0, "apart": 0.0}
+                for P in segs:
+                    for name, fc in (("fused", fused), ("apart", apart)):
+                        t0 = time.perf_counter()
+                        ok = fc.check_batch(P[:size], screen=False)[0]
+                        acc[name] += time.perf_counter() - t0
+                    if ok.any():
+                        assert np.array_equal(ok, apart.check_batch(P[:size], screen=False)[0])
+                for name in t:
+                    t[name] = min(t[name], acc[name])
+            per = {k: v / (size * len(segs)) * 1e6 for k, v in t.items()}
+            print(f"  {threads} thread{'s' if threads > 1 else ' '}, batches of {size:2d}: "
+                  f"{per['fused']:6.1f} / {per['apart']:6.1f} us  "
+                  f"({t['apart'] / t['fused']:.2f}x)")
+    set_threads(None)
 
 
 if __name__ == "__main__":

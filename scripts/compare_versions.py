@@ -16,7 +16,9 @@ first on ``sys.path``, so the two versions never share a module. Each run dumps:
   ``tip_jacobian`` and ``equilibrium`` (the planar kernel);
 * ``rodplan plan configs/X.yaml --seed S`` for every config: path.csv and gripper.tum byte by
   byte, the arrays of shapes.npz, summary.json without its timings and work counts
-  (``TIMING_KEYS``) and the problem file's absolute path.
+  (``TIMING_KEYS``: PRM's roadmap at its first solution depends on the timing of OMPL's
+  solution thread, so the counts of the connection filter and the growth do too) and the
+  problem file's absolute path.
 
 Arrays are compared bitwise (NaN equal to NaN, +0 and -0 told apart); the output set's manifest
 (``.rodplan.json``) without its hash of summary.json, whose timings differ from run to run. Usage::
@@ -53,7 +55,8 @@ RODS = (((1.0, 1.0, 1.0), 1.0), ((2.0, 1.0, 1.0), 1.0), ((1.0, 0.5, 2.0), 0.7),
 #: revision gave 1262 / 12 state / motion checks on figure8.yaml in one run, 1085 / 9 in two
 #: others, with the same path)
 TIMING_KEYS = ("time_s", "simplify_s", "output_s", "check_s", "checks_per_second",
-               "state_checks_per_s", "state_checks", "motion_checks")
+               "state_checks_per_s", "state_checks", "motion_checks", "connection_filter",
+               "growth")
 PATH_KEYS = ("file_abs",)
 #: (stiffness, length) of the planar rods compared
 PLANAR_RODS = ((1.0, 1.0), (2.5, 0.8))

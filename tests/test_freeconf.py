@@ -99,6 +99,32 @@ def test_batch_single_and_is_valid_agree():
     assert ok.sum() >= 5 and (~ok).sum() >= 20
 
 
+def test_self_collision_inside_the_shapes_kernel_is_the_same_test():
+    """FREECONF's batch runs the self-collision test inside the shapes kernel
+    (RodCollision.self_rows): the same shapes, and the same flags as the test run on the
+    centre lines afterwards and as the numpy method's own code (which is not fused)."""
+    rod = rodplan.Rod((1, 1, 1), 0.05, 1.0)  # thick: many stable shapes touch themselves
+    rng = np.random.default_rng(4)
+    A = np.concatenate([stable_box_samples(rod, rng, 60), box_samples(rng, 60),
+                        [[0, 0, k * 2 * math.pi, 0, 0, 0] for k in np.linspace(0.9, 1.0, 9)]])
+    col = RodCollision(rod.radius, rod.length)
+    n = 65
+    s1, f1, t1, p1 = rod.shapes(A, n, screen=False)
+    s2, f2, t2, p2, hit = rod.shapes(A, n, screen=False, line_test=col.self_rows(n))
+    np.testing.assert_array_equal(s1, s2)
+    np.testing.assert_array_equal(f1, f2)
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(p1, p2)
+    np.testing.assert_array_equal(hit[s1], col.collides_batch(p1[s1]))
+    assert not hit[~s1].any()
+    assert 5 <= hit.sum() <= s1.sum() - 5
+    fused = FreeConf(rod, col).check_batch(A)[0]
+    apart = FreeConf(rod, RodCollision(rod.radius, rod.length, self_method="numpy"))
+    assert apart.collision.self_rows(n) is None
+    np.testing.assert_array_equal(fused, apart.check_batch(A)[0])
+    np.testing.assert_array_equal(fused, s1 & ~hit)
+
+
 @pytest.mark.parametrize("c", [(1.0, 1.0, 1.0), (2.0, 1.0, 1.0)])
 def test_verdict_without_screening_is_the_same(c):
     """The motion validator skips the verdict's screening pass (Rod.shapes(screen=False)):

@@ -203,16 +203,29 @@ class RodCollision:
             return None
         return SelfHit(int(i), int(j), (i + s) * ds, (j + t) * ds)
 
+    def _fold_self_args(self, n: int) -> tuple:
+        """The arguments (gap, threshold, fold limit) of geometry.fold_or_self for lines of n
+        nodes."""
+        return self.skip_gap(n), 2.0 * self.r_eff, self._ds(n) / self.radius
+
+    def self_rows(self, n: int):
+        """The self-collision test of centre lines of n nodes to run inside the rod's shapes
+        kernel (``Rod.shapes(..., line_test=)``): (geometry.shapes_fold_self_rows, its
+        arguments), or None where there is none to fuse (self-collision off, or a method
+        other than numba's); then :meth:`collides_batch` tests the lines itself."""
+        if not self.self_collision_on or self._self.name != "numba":
+            return None
+        return _g.shapes_fold_self_rows, self._fold_self_args(n)
+
     def _self_batch(self, P) -> np.ndarray:
         if not self.self_collision_on:
             return np.zeros(len(P), dtype=bool)
         n = P.shape[1]
-        ds = self._ds(n)
         if self._self.name == "numba":  # the fast path: both tests in one kernel call
             out = np.empty(len(P), dtype=np.bool_)
-            run_rows(_g.fold_or_self_rows, len(P), P, self.skip_gap(n), 2.0 * self.r_eff,
-                     ds / self.radius, out)
+            run_rows(_g.fold_or_self_rows, len(P), P, *self._fold_self_args(n), out)
             return out
+        ds = self._ds(n)
         fold = np.array([_g.max_turning(p)[0] > ds / self.radius for p in P], dtype=bool)
         hit = self._self.batch(P, self.skip_gap(n), 2.0 * self.r_eff)
         return hit | fold
@@ -282,10 +295,14 @@ class RodCollision:
                 return ob.reason()
         return None
 
-    def collides_batch(self, positions) -> np.ndarray:
-        """Collision flags (k,) for centre lines (k, n, 3) in the base frame."""
+    def collides_batch(self, positions, self_hit=None) -> np.ndarray:
+        """Collision flags (k,) for centre lines (k, n, 3) in the base frame.
+
+        ``self_hit``: None, or the lines' self-collision flags (k,) already computed (by the
+        test of :meth:`self_rows` in the shapes kernel); then only the obstacles are tested.
+        """
         P = self._as_lines(positions, batch=True)
-        out = self._self_batch(P)
+        out = self._self_batch(P) if self_hit is None else np.array(self_hit, dtype=bool)
         if self.obstacles:
             cand = self._candidates(P)
             todo = np.flatnonzero(~out & cand.any(axis=(1, 2)))

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..mechanics._kernel import shapes_rows
+
 _jit = nb.njit(cache=True, nogil=True)
 
 BLOCK = 8
@@ -178,7 +180,29 @@ def fold_or_self_rows(lane, step, P, gap, thr, fold_lim, out):
     lane + step, ...: FREECONF's self-collision test of a batch in one call (its rows on
     threads as the rod's batches: rodplan.threads.run_rows)."""
     for k in range(lane, P.shape[0], step):
-        out[k] = max_turning(P[k])[0] > fold_lim or self_collision(P[k], gap, thr)[0]
+        out[k] = fold_or_self(P[k], gap, thr, fold_lim)
+
+
+@_jit
+def fold_or_self(P, gap, thr, fold_lim):
+    """Does centre line P fold (a turning angle > fold_lim, max_turning) or collide with
+    itself (self_collision)?"""
+    return max_turning(P)[0] > fold_lim or self_collision(P, gap, thr)[0]
+
+
+@_jit
+def shapes_fold_self_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol,
+                          t_nodes, status, stable, s_first, tips, positions, gap, thr, fold_lim,
+                          hit):
+    """The rod's shapes (mechanics._kernel.shapes_rows, its arguments first) and, for the
+    stable rows, the test of fold_or_self_rows on their centre lines (hit[k]; False where not
+    stable), rows lane, lane + step, ...: FREECONF's batch in one kernel call, so that its
+    rows go to the threads once (rodplan.threads.run_rows) instead of once for the shapes and
+    again for the self-collision test."""
+    shapes_rows(lane, step, A, scale, length, ci, chart_tol, rtol, atol, screen_rtol, t_nodes,
+                status, stable, s_first, tips, positions)
+    for k in range(lane, A.shape[0], step):
+        hit[k] = stable[k] and fold_or_self(positions[k], gap, thr, fold_lim)
 
 
 @_jit

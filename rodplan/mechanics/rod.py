@@ -404,7 +404,8 @@ class Rod:
 
         return fit_shape(self, points, max_rms=max_rms)
 
-    def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True):
+    def shapes(self, A, n: int, rtol: float = VERDICT_RTOL, screen: bool = True,
+               line_test=None):
         """FREECONF's mechanics in one pass for (k, 6) points: verdict, tips, centre lines.
 
         ``screen=False`` skips the loose screening pass of the verdict (module _kernel): the
@@ -415,6 +416,12 @@ class Rod:
         Returns (stable (k,), s_first (k,), tips (k, 4, 4), positions (k, n, 3)); tips and
         positions are filled only for stable points (identity and zeros elsewhere); s_first is
         0 outside the chart.
+
+        ``line_test``: None, or ``(rows, args)``: a compiled rows function that takes
+        ``_kernel.shapes_rows``' arguments, then ``args``, then a bool array (k,) it fills
+        with a test of the stable rows' centre lines (``RodCollision.self_rows``: the
+        self-collision test), so that the batch goes to the threads once; its flags are then
+        returned as a fifth value.
         """
         A = points_fast(A)
         rtol = checks.rtol(rtol, "`rtol`")
@@ -428,11 +435,18 @@ class Rod:
         s_first = np.empty(k)
         tips = np.empty((k, 4, 4))
         pos = np.zeros((k, n, 3))
-        run_rows(_k.shapes_rows, k, A, self._to_unit, self.length, self._ci, CHART_TOL, rtol,
-                 verdict_atol(rtol), SCREEN_RTOL if screen else 0.0, t_nodes, status, stable,
-                 s_first, tips, pos)
+        args = (A, self._to_unit, self.length, self._ci, CHART_TOL, rtol, verdict_atol(rtol),
+                SCREEN_RTOL if screen else 0.0, t_nodes, status, stable, s_first, tips, pos)
+        if line_test is None:
+            run_rows(_k.shapes_rows, k, *args)
+        else:
+            rows, extra = line_test
+            hit = np.zeros(k, dtype=bool)
+            run_rows(rows, k, *args, *extra, hit)
         self._raise_for(A, status)
-        return stable, s_first, tips, pos
+        if line_test is None:
+            return stable, s_first, tips, pos
+        return stable, s_first, tips, pos, hit
 
 
 def _orthonormalize(R: np.ndarray) -> np.ndarray:
