@@ -301,6 +301,8 @@ class RodCollision:
         ``self_hit``: None, or the lines' self-collision flags (k,) already computed (by the
         test of :meth:`self_rows` in the shapes kernel); then only the obstacles are tested.
         """
+        if self_hit is not None and not self.obstacles:
+            return np.array(self_hit, dtype=bool)
         P = self._as_lines(positions, batch=True)
         out = self._self_batch(P) if self_hit is None else np.array(self_hit, dtype=bool)
         if self.obstacles:
