@@ -1,5 +1,5 @@
-"""PRM's and LazyPRM's milestones grown out of the start's and goal's components, with local
-connection B.
+"""The milestones of PRM, LazyPRM and their star variants grown out of the start's and goal's
+components, with local connection B.
 
 Why. With B-connection a roadmap edge is a continuation along the straight line in the
 gripper's space (paper section 5.5); a B motion check costs about a hundred times an A one
@@ -32,8 +32,13 @@ record when a candidate path uses it. On the 96 B classes x problems 0-2 (10 s o
 LazyPRM solved 281 of 288 with the growth and 272 without (11 only with, 2 only without),
 383 against 495 s of planning CPU in all.
 
-Only PRM and LazyPRM (``GROWTH_PLANNERS``), with local connection B, planning a fresh
-roadmap (not a stored one).
+PRMstar and LazyPRMstar (the same sampler; k-nearest neighbours growing with the roadmap)
+grow theirs the same way. Problem 0 of each of the 96 B classes, 10 s of CPU: PRMstar solved 79
+with the growth and 58 without (24 only with, 3 only without), median CPU 1.29 against
+6.46 s; LazyPRMstar 96 against 84 (12 only with, none only without), 0.37 against 1.30 s.
+
+Only these four (``GROWTH_PLANNERS``), with local connection B, planning a fresh roadmap (not
+a stored one).
 """
 
 from __future__ import annotations
@@ -47,7 +52,7 @@ from .space import Chart
 from .validity import EPSILON
 
 #: the planners whose milestones are grown with local connection B
-GROWTH_PLANNERS = frozenset({"PRM", "LazyPRM"})
+GROWTH_PLANNERS = frozenset({"PRM", "PRMstar", "LazyPRM", "LazyPRMstar"})
 #: of every GROWTH_EVERY milestones the sampler hands out, GROWTH_SHARE are grown (0: none,
 #: ``scripts/bench_classes.py --no-growth``); the others are the query bias's
 #: (``validity.QUERY_SHARE``, the same count) and uniform ones

@@ -152,7 +152,7 @@ class PlanResult:
         connection_filter: PRM's connection filter in the last attempt (:mod:`.prm_filter`):
             {tried, skipped}, the neighbour pairs whose motion was checked and those skipped
             as already in one component; None for other planners.
-        growth: PRM's and LazyPRM's grown milestones with local connection B
+        growth: the PRM family's grown milestones with local connection B
             (:mod:`.bgrowth`): {tried, grown, edges_reused}, the extensions tried, the
             milestones grown and the motions to them answered from the record; None for
             other planners and A.
@@ -265,7 +265,7 @@ class _Run:
         self.bridge = (Bridge(self.checker, self.chart, self.si, rng, self.query)
                        if planner_name in BRIDGE_PLANNERS and self.local_connection == "A"
                        and problem.dim == 6 and bridge.BRIDGE_PAIRS > 0 else None)
-        #: PRM's and LazyPRM's milestones grown from the query's components (bgrowth.py),
+        #: the PRM family's milestones grown from the query's components (bgrowth.py),
         #: with B
         reach = b_range(self.checker, self.chart) if self.local_connection == "B" else None
         self.growth = (Growth(self.checker, self.strategy, problem.rod, self.chart, reach,

@@ -180,7 +180,7 @@ class BatchValidStateSampler(ob.ValidStateSampler):
         self.reach = QUERY_REACH * si.getStateSpace().getMaximumExtent()
         #: None, or the roadmap planners' component bridges (``bridge.Bridge``)
         self.bridge = None
-        #: None, or PRM's and LazyPRM's grown milestones with B (``bgrowth.Growth``)
+        #: None, or the PRM family's grown milestones with B (``bgrowth.Growth``)
         self.growth = None
         self._count = 0
         self._work = ob.State(si.getStateSpace())
