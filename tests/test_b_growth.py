@@ -78,9 +78,9 @@ def test_grown_milestones_are_b_connected_both_ways(far_b):
 
 @pytest.mark.parametrize("planner", ["PRM", "LazyPRM", "PRMstar", "LazyPRMstar"])
 def test_b_plan_with_grown_milestones(far_b, planner):
-    """PRM, LazyPRM and their star variants on the far B problem: their motions to grown milestones are answered
-    from the record (``growth`` figures), and every edge of the path is B-connected by the
-    accurate continuation."""
+    """PRM, LazyPRM and their star variants on the far B problem: their motions to grown
+    milestones are answered from the record (``growth`` figures), and every edge of the path
+    is B-connected by the accurate continuation."""
     r = plan(far_b, planner=planner, time_limit=30.0, seed=1, simplify=False, clock="cpu",
              first_solution=True)
     assert r.exact, r.message
