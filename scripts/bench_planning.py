@@ -16,12 +16,27 @@ which measures the rate of state checks inside OMPL planning over a long run.
 ``--threads 1,2`` repeats every run with the batched kernels on 1 and on 2 threads
 (rodplan/threads.py), interleaved so both see the same load, and gives each setting's
 checks/s as a ratio to the first's.
+
+``--against REV --rounds N`` compares this checkout with the git revision REV (exported with
+``git archive``, as scripts/compare_versions.py does): in each of N rounds the whole benchmark
+runs once in a fresh process on each version (PYTHONPATH set to its tree), one after the
+other, so the two see the same machine; a first round on each warms the numba caches and is
+not counted. It prints, per round, the mean checks/s up to the first solution and each
+sustained planner's checks/s of both versions with their ratio, and the medians::
+
+    python scripts/bench_planning.py --against 22ba6bd --rounds 6 --planners PRM,LazyPRM \
+        --configs configs/figure1.yaml,configs/obstacles.yaml,configs/far.yaml --seeds 3 \
+        --sustained 10 --sustained-planners PRMstar
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -42,6 +57,73 @@ def _rate_line(label, r) -> str:
             f"FREECONF), {r.motions} motion checks")
 
 
+#: the options a version's process gets from an --against run (all but --against, --rounds)
+FORWARDED = ("configs", "planners", "seeds", "time", "stride", "resolution", "sustained",
+             "sustained_planners")
+
+
+def _run_version(tree: str, args, out: str, env: dict, warm_up: bool = False) -> dict:
+    """This script's benchmark in a fresh process on the rodplan of ``tree``; its results."""
+    cmd = [sys.executable, os.path.abspath(__file__), "--json", out]
+    if warm_up:
+        cmd += ["--planners", "RRTConnect", "--seeds", "1", "--sustained", "0",
+                "--configs", args.configs.split(",")[0]]
+    else:
+        for name in FORWARDED:
+            value = getattr(args, name)
+            if value is not None:
+                cmd += ["--" + name.replace("_", "-"), str(value)]
+    subprocess.run(cmd, cwd=tree, env=dict(env, PYTHONPATH=tree), check=True,
+                   stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        res = json.load(f)
+    if os.path.realpath(res["rodplan"]) != os.path.realpath(os.path.join(tree, "rodplan")):
+        raise SystemExit(f"bench_planning: the run for {tree} imported rodplan from "
+                         f"{res['rodplan']}")
+    return res
+
+
+def against(args) -> None:
+    """--against REV: this checkout and REV, one process each per round (module docstring)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from compare_versions import export
+
+    with tempfile.TemporaryDirectory(prefix="bench-planning-") as tmp:
+        trees = {"then": export(args.against, os.path.join(tmp, "then")),
+                 "now": os.path.abspath(ROOT)}
+        envs = {"then": dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba")),
+                "now": dict(os.environ)}
+        out = os.path.join(tmp, "run.json")
+        for v in trees:
+            _run_version(trees[v], args, out, envs[v], warm_up=True)
+        sustained = args.sustained_planners.split(",") if args.sustained > 0 else []
+        print(f"{args.against} (then) against this checkout (now), {args.rounds} rounds; "
+              "checks per second")
+        head = ["round", "first solution: then", "now", "ratio"]
+        for name in sustained:
+            head += [f"{name} sustained: then", "now", "ratio"]
+        print("| " + " | ".join(head) + " |")
+        print("|---" * len(head) + "|")
+        cols = []
+        for k in range(1, args.rounds + 1):
+            res = {v: _run_version(trees[v], args, out, envs[v]) for v in trees}
+            row = [res["then"]["mean"], res["now"]["mean"]]
+            for name in sustained:
+                row += [res["then"]["sustained"][name], res["now"]["sustained"][name]]
+            cols.append(row)
+            cells = [str(k)]
+            for j in range(0, len(row), 2):
+                cells += [f"{row[j]:.0f}", f"{row[j + 1]:.0f}", f"{row[j + 1] / row[j]:.2f}"]
+            print("| " + " | ".join(cells) + " |", flush=True)
+        med = np.median(np.array(cols), axis=0)
+        ratios = np.median([[r[j + 1] / r[j] for j in range(0, len(r), 2)] for r in cols],
+                           axis=0)
+        cells = ["median"]
+        for j in range(0, len(med), 2):
+            cells += [f"{med[j]:.0f}", f"{med[j + 1]:.0f}", f"{ratios[j // 2]:.2f}"]
+        print("| " + " | ".join(cells) + " |")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--configs", default="configs/figure1.yaml,configs/far.yaml")
@@ -57,8 +139,20 @@ def main(argv=None) -> None:
                     help="kernel thread counts to compare in this run, e.g. 1,2: every run "
                          "is repeated under each, interleaved, and the checks/s are given "
                          "as ratios to the first (default: RODPLAN_THREADS or all cores)")
+    ap.add_argument("--against", default=None, metavar="REV",
+                    help="compare with this git revision, one process per version and round")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of --against")
+    ap.add_argument("--json", default=None, help=argparse.SUPPRESS)  # --against's runs
     args = ap.parse_args(argv)
+    if args.against is not None:
+        if args.threads:
+            ap.error("--against runs each version with the default threads; leave out --threads")
+        if args.rounds < 1:
+            ap.error("--rounds must be at least 1")
+        against(args)
+        return
     settings = [int(t) for t in args.threads.split(",")] if args.threads else [None]
+    found = {"rodplan": os.path.dirname(os.path.abspath(rodplan_file())), "sustained": {}}
 
     def use(n):
         if n is not None:
@@ -104,6 +198,7 @@ def main(argv=None) -> None:
         mine = [r[6] for r in rows if r[2] == str(n or threads())]
         print(f"mean checks/s over planners and problems, {n or threads()} threads: "
               f"{np.mean(mine):.0f}")
+        found.setdefault("mean", float(np.mean(mine)))
     if args.sustained > 0:
         # optimizing planners keep planning (and checking) for the whole time limit
         cname, problem = problems[-1]
@@ -115,8 +210,19 @@ def main(argv=None) -> None:
                          simplify=False, stride=args.stride, resolution=args.resolution)
                 rate = r.checks / r.time_s
                 base = rate if base is None else base
+                found["sustained"].setdefault(name, rate)
                 print(_rate_line(f"{name} on {cname}, {n or threads()} threads", r)
                       + f", ratio {rate / base:.2f}", flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(found, f)
+
+
+def rodplan_file() -> str:
+    """The file of the rodplan package this process imported."""
+    import rodplan
+
+    return rodplan.__file__
 
 
 if __name__ == "__main__":

@@ -150,7 +150,7 @@ def _dump_planar(res: dict, k: int, seed: int) -> None:
             res[q + "conj"] = np.array(e.conjugate_points, dtype=float)
 
 
-def _export(rev: str, where: str) -> str:
+def export(rev: str, where: str) -> str:
     """The tree of ``rev`` (or the working tree) in ``where``/src."""
     src = os.path.join(where, "src")
     if rev == "WORKTREE":
@@ -165,7 +165,7 @@ def _export(rev: str, where: str) -> str:
 
 
 def run_version(rev: str, where: str, k: int, seed: int, plans: bool) -> dict:
-    src = _export(rev, where)
+    src = export(rev, where)
     env = dict(os.environ, PYTHONPATH=src, NUMBA_CACHE_DIR=os.path.join(where, "numba"))
     me = os.path.abspath(__file__)
     npz = os.path.join(where, "points.npz")
