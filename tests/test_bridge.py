@@ -155,15 +155,17 @@ def _prmstar_components(monkeypatch, problem, cpu: float):
 def test_prm_components_from_its_valid_motions_are_its_own(monkeypatch):
     """The components the bridge reads from PRM's valid motions (CheckedGraph) are those of
     PRM's own disjoint sets, on every vertex of its roadmap with an edge (PRMstar, which
-    goes on growing the roadmap after its first path). Runs of 0.1 to 0.6 s of CPU, each
-    compared: how far the roadmap has grown in a given CPU time depends on the machine, so at
-    least one of them must have caught it in several components (at least 8 vertices)."""
+    goes on growing the roadmap after its first path). Runs of 0.05 to 0.6 s of CPU, each
+    compared: how far the roadmap has grown in a given CPU time depends on the machine and
+    its load (idle, 0.1 s gave 7-8 vertices in 2 components, 0.2 s 10 in 2, 0.3 s 15-19 in 1;
+    loaded, 0.1 s 11 in 2, 0.2 s 16 in 2), so at least one of them must have caught it in
+    several components (at least 6 vertices)."""
     problem = load_problem(os.path.join(HERE, "data", "bridge_prm_components.yaml"))
     split = []
-    for cpu in (0.1, 0.2, 0.3, 0.6):
+    for cpu in (0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.45, 0.6):
         mine, theirs, keys = _prmstar_components(monkeypatch, problem, cpu)
         assert _same_partition(mine, theirs)
-        if len(keys) >= 8 and len(set(theirs.tolist())) >= 2:
+        if len(keys) >= 6 and len(set(theirs.tolist())) >= 2:
             split.append(cpu)
     assert split
 
