@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -41,6 +42,7 @@ import time
 
 import numpy as np
 
+from rodplan.errors import Terminated
 from rodplan.planning import plan
 from rodplan.problem import load_problem
 from rodplan.threads import set_threads, threads
@@ -83,11 +85,17 @@ def _run_version(tree: str, args, out: str, env: dict, warm_up: bool = False) ->
     return res
 
 
+def _terminate(signum, frame) -> None:
+    raise Terminated
+
+
 def against(args) -> None:
-    """--against REV: this checkout and REV, one process each per round (module docstring)."""
+    """--against REV: this checkout and REV, one process each per round (module docstring).
+    Ctrl-C or SIGTERM stops the version's process and removes the exported tree."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from compare_versions import export
 
+    signal.signal(signal.SIGTERM, _terminate)
     with tempfile.TemporaryDirectory(prefix="bench-planning-") as tmp:
         trees = {"then": export(args.against, os.path.join(tmp, "then")),
                  "now": os.path.abspath(ROOT)}
@@ -227,5 +235,10 @@ def rodplan_file() -> str:
 
 if __name__ == "__main__":
     t0 = time.perf_counter()
-    main()
+    try:
+        main()
+    except (KeyboardInterrupt, Terminated) as e:  # the rounds printed so far are the result
+        signum = signal.SIGINT if isinstance(e, KeyboardInterrupt) else signal.SIGTERM
+        print(f"bench_planning: stopped by {signal.Signals(signum).name}", file=sys.stderr)
+        sys.exit(128 + signum)
     print(f"({time.perf_counter() - t0:.0f} s)")
