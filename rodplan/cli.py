@@ -15,7 +15,7 @@ import sys
 
 from . import commands
 from .commands.common import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, say
-from .errors import InvalidInputError, RodplanError, Terminated
+from .errors import InvalidInputError, RodplanError, Terminated, raise_terminated
 from .threads import requested
 
 
@@ -37,15 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _terminate(signum, frame) -> None:
-    """SIGTERM -> Terminated, so that outputs being written are cleaned up on the way out."""
-    raise Terminated
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rodplan`` console script; returns the exit status."""
     if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _terminate)
+        # SIGTERM -> Terminated, so that outputs being written are cleaned up on the way out
+        signal.signal(signal.SIGTERM, raise_terminated)
     try:
         # inside the try: the subcommands' imports (numba, OMPL) take a second or more
         args = build_parser().parse_args(argv)

@@ -29,3 +29,8 @@ class Terminated(BaseException):
     """SIGTERM arrived: ``rodplan.cli`` turns the signal into this exception, so that the
     ``finally`` blocks on the way out remove temporary files (not a RodplanError: nothing
     should catch it as an error)."""
+
+
+def raise_terminated(signum, frame) -> None:
+    """A SIGTERM handler: raise :class:`Terminated` in the main thread."""
+    raise Terminated

@@ -75,8 +75,11 @@ def _run_version(tree: str, args, out: str, env: dict, warm_up: bool = False) ->
             value = getattr(args, name)
             if value is not None:
                 cmd += ["--" + name.replace("_", "-"), str(value)]
-    subprocess.run(cmd, cwd=tree, env=dict(env, PYTHONPATH=tree), check=True,
-                   stdout=subprocess.DEVNULL)
+    done = subprocess.run(cmd, cwd=tree, env=dict(env, PYTHONPATH=tree),
+                          stdout=subprocess.DEVNULL)
+    if done.returncode != 0:  # its own error is on stderr above
+        raise SystemExit(f"bench_planning: the run on {tree} failed (exit status "
+                         f"{done.returncode})")
     with open(out) as f:
         res = json.load(f)
     if os.path.realpath(res["rodplan"]) != os.path.realpath(os.path.join(tree, "rodplan")):
@@ -85,17 +88,23 @@ def _run_version(tree: str, args, out: str, env: dict, warm_up: bool = False) ->
     return res
 
 
-def _terminate(signum, frame) -> None:
-    raise Terminated
-
-
 def against(args) -> None:
     """--against REV: this checkout and REV, one process each per round (module docstring).
     Ctrl-C or SIGTERM stops the version's process and removes the exported tree."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from compare_versions import export
 
-    signal.signal(signal.SIGTERM, _terminate)
+    # here, not at the top: the versions' processes run this script on older rodplans
+    from rodplan.errors import raise_terminated
+
+    known = subprocess.run(["git", "-C", ROOT, "rev-parse", "--verify", "--quiet",
+                            f"{args.against}^{{commit}}"], capture_output=True)
+    if known.returncode != 0:
+        print(f"bench_planning: --against: no git revision {args.against!r} in {os.path.abspath(ROOT)}",
+              file=sys.stderr)
+        sys.exit(2)
+
+    signal.signal(signal.SIGTERM, raise_terminated)
     with tempfile.TemporaryDirectory(prefix="bench-planning-") as tmp:
         trees = {"then": export(args.against, os.path.join(tmp, "then")),
                  "now": os.path.abspath(ROOT)}

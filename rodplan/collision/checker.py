@@ -195,10 +195,11 @@ class RodCollision:
             return None
         n = len(P)
         ds = self._ds(n)
+        gap, thr, fold_lim = self._fold_self_args(n)
         theta, at = _g.max_turning(P)
-        if theta > ds / self.radius:  # turning angle ~ kappa ds
+        if theta > fold_lim:  # turning angle ~ kappa ds
             return SelfHit(at, at, at * ds, at * ds, kind="fold")
-        found, i, j, s, t = self._self.first(P, self.skip_gap(n), 2.0 * self.r_eff)
+        found, i, j, s, t = self._self.first(P, gap, thr)
         if not found:
             return None
         return SelfHit(int(i), int(j), (i + s) * ds, (j + t) * ds)
@@ -220,14 +221,13 @@ class RodCollision:
     def _self_batch(self, P) -> np.ndarray:
         if not self.self_collision_on:
             return np.zeros(len(P), dtype=bool)
-        n = P.shape[1]
+        gap, thr, fold_lim = self._fold_self_args(P.shape[1])
         if self._self.name == "numba":  # the fast path: both tests in one kernel call
             out = np.empty(len(P), dtype=np.bool_)
-            run_rows(_g.fold_or_self_rows, len(P), P, *self._fold_self_args(n), out)
+            run_rows(_g.fold_or_self_rows, len(P), P, gap, thr, fold_lim, out)
             return out
-        ds = self._ds(n)
-        fold = np.array([_g.max_turning(p)[0] > ds / self.radius for p in P], dtype=bool)
-        hit = self._self.batch(P, self.skip_gap(n), 2.0 * self.r_eff)
+        fold = np.array([_g.max_turning(p)[0] > fold_lim for p in P], dtype=bool)
+        hit = self._self.batch(P, gap, thr)
         return hit | fold
 
     # ---- obstacles ----
@@ -301,10 +301,12 @@ class RodCollision:
         ``self_hit``: None, or the lines' self-collision flags (k,) already computed (by the
         test of :meth:`self_rows` in the shapes kernel); then only the obstacles are tested.
         """
-        if self_hit is not None and not self.obstacles:
-            return np.array(self_hit, dtype=bool)
+        out = None if self_hit is None else np.array(self_hit, dtype=bool)
+        if out is not None and not self.obstacles:
+            return out
         P = self._as_lines(positions, batch=True)
-        out = self._self_batch(P) if self_hit is None else np.array(self_hit, dtype=bool)
+        if out is None:
+            out = self._self_batch(P)
         if self.obstacles:
             cand = self._candidates(P)
             todo = np.flatnonzero(~out & cand.any(axis=(1, 2)))
