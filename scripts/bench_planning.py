@@ -100,8 +100,8 @@ def against(args) -> None:
     known = subprocess.run(["git", "-C", ROOT, "rev-parse", "--verify", "--quiet",
                             f"{args.against}^{{commit}}"], capture_output=True)
     if known.returncode != 0:
-        print(f"bench_planning: --against: no git revision {args.against!r} in {os.path.abspath(ROOT)}",
-              file=sys.stderr)
+        print(f"bench_planning: --against: no git revision {args.against!r} in "
+              f"{os.path.abspath(ROOT)}", file=sys.stderr)
         sys.exit(2)
 
     signal.signal(signal.SIGTERM, raise_terminated)
