@@ -19,7 +19,8 @@ before the scaled chart and the lazy planners' query bias (the "before" of the R
 ``--no-escape`` plans without the escape tree of cornered ends, ``--no-bridge`` without the
 roadmap planners' component bridges (rodplan/planning/bridge.py), ``--no-filter`` without PRM's
 connection filter (rodplan/planning/prm_filter.py), ``--no-growth`` without PRM's grown
-milestones with local connection B (rodplan/planning/bgrowth.py). ``--misses OLD.csv`` runs
+milestones with local connection B (rodplan/planning/bgrowth.py), ``--no-connect`` with them but
+every extension toward a drawn state (``bgrowth.CONNECT``). ``--misses OLD.csv`` runs
 only the runs OLD.csv left unsolved (of the classes, problems and planners asked for).
 """
 
@@ -118,7 +119,7 @@ def _problem(path: str):
 
 
 def _setup(no_query_bias: bool, worker: bool, no_bridge: bool = False,
-           no_filter: bool = False, no_growth: bool = False) -> None:
+           no_filter: bool = False, no_growth: bool = False, no_connect: bool = False) -> None:
     if worker:  # the parent decides: Ctrl-C stops it, and it terminates the workers
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     if no_bridge:
@@ -133,6 +134,10 @@ def _setup(no_query_bias: bool, worker: bool, no_bridge: bool = False,
         from rodplan.planning import bgrowth
 
         bgrowth.GROWTH_SHARE = 0
+    if no_connect:
+        from rodplan.planning import bgrowth
+
+        bgrowth.CONNECT = False
     if no_query_bias:
         from rodplan.planning import validity
 
@@ -173,14 +178,16 @@ def run(args, planners: list[str]) -> int:
     n, t0 = 0, time.perf_counter()
     try:
         if args.processes == 1:
-            _setup(args.no_query_bias, False, args.no_bridge, args.no_filter, args.no_growth)
+            _setup(args.no_query_bias, False, args.no_bridge, args.no_filter, args.no_growth,
+                   args.no_connect)
             rows = map(run1, todo)
         else:
             import multiprocessing as mp
 
             pool = mp.get_context("spawn").Pool(args.processes, _setup,
                                                 (args.no_query_bias, True, args.no_bridge,
-                                                 args.no_filter, args.no_growth))
+                                                 args.no_filter, args.no_growth,
+                                                 args.no_connect))
             rows = pool.imap_unordered(run1, todo, chunksize=1)
         for r in rows:
             w.writerow(r)
@@ -239,6 +246,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-growth", action="store_true",
                     help="no grown milestones for PRM with local connection B "
                          "(rodplan/planning/bgrowth.py)")
+    ap.add_argument("--no-connect", action="store_true",
+                    help="grown milestones, but no extension aimed at the other component's "
+                         "last (rodplan/planning/bgrowth.py CONNECT)")
     ap.add_argument("--no-escape", action="store_true",
                     help="no escape tree for cornered ends (rodplan/planning/escape.py)")
     ap.add_argument("--goals", action="store_true",

@@ -76,6 +76,60 @@ def test_grown_milestones_are_b_connected_both_ways(far_b):
     assert sides == set(ends)  # both components grew
 
 
+def test_the_other_component_aims_at_the_milestone_just_grown(far_b):
+    """RRT-Connect's join (``bgrowth.CONNECT``): an extension toward a drawn state that grows a
+    milestone a is followed by one from the other component, from its milestone nearest to a,
+    toward a (at most the step, in y); the next extension is then the aimed one's side's,
+    toward a drawn state; after a drawn extension that grew nothing the sides alternate."""
+    p = far_b
+    checker = Checker(p.freeconf, 0.5)
+    w = chart_scale(p.rod, p.moment_max, p.force_max, "stable")
+    chart = Chart(p.moment_max, p.force_max, w, half_widths=p.half_widths)
+    strategy = LOCAL_CONNECTIONS["B"]
+    calls = []
+
+    class Spy:
+        def check_motion(self, checker, rod, a0, a1, need_last):
+            calls.append((np.array(a0), np.array(a1)))
+            return strategy.check_motion(checker, rod, a0, a1, need_last)
+
+    growth = Growth(checker, Spy(), p.rod, chart, b_range(checker, chart), p.half_widths,
+                    [p.start, p.goal])
+    G = growth.start()
+    rng = np.random.default_rng(5)
+    A = rng.uniform(-p.half_widths, p.half_widths, size=(4000, 6))
+    log = []  # (side, members of its component, extension (m, end), grown (m, a) or None)
+    for t in A[p.freeconf.check_batch(A)[0]][:12]:
+        s, g = G.ends([p.start, p.goal], w)
+        lab = G.labels(len(G.parent))
+        n = len(calls)
+        r = growth.grow(t)
+        if len(calls) == n:
+            break  # start and goal joined
+        m, end = calls[-1]
+        side = 0 if lab[G.vertex(m)] == lab[s] else 1
+        assert lab[G.vertex(m)] == lab[(s, g)[side]]
+        members = np.array([G.points[i] for i in np.flatnonzero(lab == lab[(s, g)[side]])])
+        log.append((side, members, (m, end), r))
+        if r is not None:
+            growth.record(*r)
+    aimed = [False]
+    for k in range(1, len(log)):
+        aimed.append(not aimed[k - 1] and log[k - 1][3] is not None)
+    assert sum(aimed) >= 2 and len(log) - sum(aimed) >= 2, [x[3] is None for x in log]
+    for k in range(1, len(log)):
+        side, members, (m, end), _ = log[k]
+        if aimed[k]:
+            a = log[k - 1][3][1]
+            assert side != log[k - 1][0]
+            d = np.linalg.norm((members - a) * w, axis=1)
+            assert np.array_equal(m, members[int(np.argmin(d))])
+            dm = float(np.linalg.norm((a - m) * w))
+            assert np.allclose(end, m + (a - m) * min(1.0, growth.step / dm), rtol=0, atol=1e-12)
+        else:
+            assert (side == log[k - 1][0]) == aimed[k - 1]
+
+
 @pytest.mark.parametrize("planner", ["PRM", "LazyPRM", "PRMstar", "LazyPRMstar"])
 def test_b_plan_with_grown_milestones(far_b, planner):
     """PRM, LazyPRM and their star variants on the far B problem: their motions to grown

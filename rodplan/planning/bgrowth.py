@@ -26,6 +26,17 @@ through a stable state is unique, J(1) being invertible there), so the record an
 directions. Nothing else is trusted: the path's edges are made again in full and re-checked
 by plan().
 
+The join (:data:`CONNECT`, RRT-Connect's greedy step, Kuffner and LaValle 2000): when an
+extension toward a drawn state grows a milestone a, the other component's next extension
+aims at a instead of at a drawn state (from its milestone nearest to a, at most the same
+step); PRM then checks the new milestone's motions to its nearest neighbours, a among them
+when it is near enough. The side that aimed extends next toward a drawn state, so the two
+components take turns. Problems 0-19 of six far B classes (c = (1, 2, 0.6): clutter r 0.02,
+free r 0, mesh r 0 and r 0.02, sphere r 0.02; c = (1, 0.7, 1.6): sphere r 0), PRM, 10 s of
+CPU, two rounds each: 201 of 240 solved with the join against 188 without (32 only with,
+19 only without), planning CPU in all 1,094 against 1,274 s; LazyPRM (one round) 104 of
+120 against 103.
+
 LazyPRM (the same sampler) grows its milestones the same way: it joins each to its nearest
 milestones without checking, and the motion to the one it grew from is answered from the
 record when a candidate path uses it. On the 96 B classes x problems 0-2 (10 s of CPU each)
@@ -63,6 +74,10 @@ GROWTH_SHARE = 2
 #: 18 and 18, 0.5 20 and 20 in each of two runs, 1/3 20 and 20, 0.25 18 and 20 (README,
 #: "PRM's milestones grown with B")
 GROWTH_STEP = 0.5
+#: the other component's next extension aims at the milestone just grown instead of at a
+#: drawn state (RRT-Connect's greedy join of its two trees, Kuffner and LaValle 2000); False:
+#: every extension aims at a drawn state
+CONNECT = True
 
 
 class GrownEdges:
@@ -116,6 +131,9 @@ class Growth:
         #: the valid motions of the current query (fed by the motion validator), or None
         self.graph: CheckedGraph | None = None
         self._side = 0
+        #: (side, a): the milestone just grown from a drawn state, the other side's next aim
+        self._aim: tuple[int, np.ndarray] | None = None
+        self._stay = False
         #: figures: extensions tried, milestones grown
         self.tried = 0
         self.grown = 0
@@ -149,7 +167,12 @@ class Growth:
         lab = G.labels(n)
         if lab[s] == lab[g]:
             return None
-        self._side ^= 1
+        aim, self._aim = self._aim, None
+        if not self._stay:  # after an aimed extension its side extends next, toward a draw
+            self._side ^= 1
+        self._stay = aim is not None
+        if aim is not None:
+            target = aim[1]
         members = np.flatnonzero(lab == lab[(s, g)[self._side]])
         P = np.array([G.points[i] for i in members])
         d = np.linalg.norm((P - target) * w, axis=1)
@@ -162,7 +185,10 @@ class Growth:
         if a is None or t <= EPSILON or np.any(np.abs(a) > self.h):
             return None
         self.grown += 1
-        return m, np.asarray(a, dtype=float)
+        a = np.asarray(a, dtype=float)
+        if CONNECT and aim is None:
+            self._aim = (self._side, a)
+        return m, a
 
     def record(self, m: np.ndarray, a: np.ndarray) -> None:
         """The motion from m to a (as OMPL holds a) was checked valid."""
