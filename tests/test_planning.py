@@ -170,8 +170,9 @@ def _assert_path(problem, r):
 @pytest.mark.parametrize("name", REQUIRED)
 def test_required_planners_solve_figure1(figure1, name):
     # figure1's start and goal are one straight line apart: every required planner solves it
-    # in well under 0.5 s; the limit is only what a loaded machine may need
-    r = plan(figure1, planner=name, time_limit=5.0, seed=3)
+    # in well under 0.5 s; the limit is CPU time, so a loaded machine (PRM once tried a single
+    # motion in 5 s of wall time beside a benchmark of two processes) gets the same work
+    r = plan(figure1, planner=name, time_limit=5.0, seed=3, clock="cpu")
     _assert_path(figure1, r)
     assert r.planner == name and r.checks > 0
 
