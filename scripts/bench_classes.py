@@ -247,7 +247,7 @@ def main(argv=None) -> int:
                     help="no grown milestones for PRM with local connection B "
                          "(rodplan/planning/bgrowth.py)")
     ap.add_argument("--no-connect", action="store_true",
-                    help="grown milestones, but no extension aimed at the other component's "
+                    help="grown milestones, but no extensions aimed at the other component's "
                          "last (rodplan/planning/bgrowth.py CONNECT)")
     ap.add_argument("--no-escape", action="store_true",
                     help="no escape tree for cornered ends (rodplan/planning/escape.py)")

@@ -77,10 +77,11 @@ def test_grown_milestones_are_b_connected_both_ways(far_b):
 
 
 def test_the_other_component_aims_at_the_milestone_just_grown(far_b):
-    """RRT-Connect's join (``bgrowth.CONNECT``): an extension toward a drawn state that grows a
-    milestone a is followed by one from the other component, from its milestone nearest to a,
-    toward a (at most the step, in y); the next extension is then the aimed one's side's,
-    toward a drawn state; after a drawn extension that grew nothing the sides alternate."""
+    """RRT-Connect's join (``bgrowth.CONNECT``, ``REPEAT``): an extension toward a drawn state
+    that grows a milestone a is followed by one from the other component, from its milestone
+    nearest to a, toward a (at most the step, in y), again and again while each is valid all
+    the way and a is farther than the step; the next extension is then that side's, toward a
+    drawn state; after a drawn extension that grew nothing the sides alternate."""
     p = far_b
     checker = Checker(p.freeconf, 0.5)
     w = chart_scale(p.rod, p.moment_max, p.force_max, "stable")
@@ -99,7 +100,7 @@ def test_the_other_component_aims_at_the_milestone_just_grown(far_b):
     rng = np.random.default_rng(5)
     A = rng.uniform(-p.half_widths, p.half_widths, size=(4000, 6))
     log = []  # (side, members of its component, extension (m, end), grown (m, a) or None)
-    for t in A[p.freeconf.check_batch(A)[0]][:12]:
+    for t in A[p.freeconf.check_batch(A)[0]][:16]:
         s, g = G.ends([p.start, p.goal], w)
         lab = G.labels(len(G.parent))
         n = len(calls)
@@ -113,21 +114,29 @@ def test_the_other_component_aims_at_the_milestone_just_grown(far_b):
         log.append((side, members, (m, end), r))
         if r is not None:
             growth.record(*r)
-    aimed = [False]
+    aims = [None]  # the aim of each extension (None: a drawn state)
     for k in range(1, len(log)):
-        aimed.append(not aimed[k - 1] and log[k - 1][3] is not None)
+        _, _, (m0, end0), r0 = log[k - 1]
+        if aims[k - 1] is None:
+            aims.append(None if r0 is None else r0[1])
+        else:  # again while valid all the way (the grown milestone is the end) and not there
+            d0 = float(np.linalg.norm((aims[k - 1] - m0) * w))
+            again = r0 is not None and np.array_equal(r0[1], end0) and d0 > growth.step
+            aims.append(aims[k - 1] if again else None)
+    aimed = [x is not None for x in aims]
     assert sum(aimed) >= 2 and len(log) - sum(aimed) >= 2, [x[3] is None for x in log]
     for k in range(1, len(log)):
         side, members, (m, end), _ = log[k]
         if aimed[k]:
-            a = log[k - 1][3][1]
-            assert side != log[k - 1][0]
+            a = aims[k]
+            assert (side == log[k - 1][0]) == aimed[k - 1]  # a join goes on from its side
             d = np.linalg.norm((members - a) * w, axis=1)
             assert np.array_equal(m, members[int(np.argmin(d))])
             dm = float(np.linalg.norm((a - m) * w))
             assert np.allclose(end, m + (a - m) * min(1.0, growth.step / dm), rtol=0, atol=1e-12)
         else:
             assert (side == log[k - 1][0]) == aimed[k - 1]
+    assert any(aimed[k - 1] and aimed[k] for k in range(1, len(log))), aimed  # a join went on
 
 
 @pytest.mark.parametrize("planner", ["PRM", "LazyPRM", "PRMstar", "LazyPRMstar"])

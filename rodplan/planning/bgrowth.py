@@ -26,16 +26,17 @@ through a stable state is unique, J(1) being invertible there), so the record an
 directions. Nothing else is trusted: the path's edges are made again in full and re-checked
 by plan().
 
-The join (:data:`CONNECT`, RRT-Connect's greedy step, Kuffner and LaValle 2000): when an
-extension toward a drawn state grows a milestone a, the other component's next extension
-aims at a instead of at a drawn state (from its milestone nearest to a, at most the same
-step); PRM then checks the new milestone's motions to its nearest neighbours, a among them
-when it is near enough. The side that aimed extends next toward a drawn state, so the two
-components take turns. Problems 0-19 of six far B classes (c = (1, 2, 0.6): clutter r 0.02,
-free r 0, mesh r 0 and r 0.02, sphere r 0.02; c = (1, 0.7, 1.6): sphere r 0), PRM, 10 s of
-CPU, two rounds each: 201 of 240 solved with the join against 188 without (32 only with,
-19 only without), planning CPU in all 1,094 against 1,274 s; LazyPRM (one round) 104 of
-120 against 103.
+The join (:data:`CONNECT`, :data:`REPEAT`; RRT-Connect's CONNECT step, Kuffner and LaValle
+2000): when an extension toward a drawn state grows a milestone a, the other component's next
+extension aims at a instead of at a drawn state (from its milestone nearest to a, at most the
+same step), and again while each such extension is valid all the way and a is still farther
+than the step; PRM then checks the new milestones' motions to their nearest neighbours, a
+among them once it is near enough. The side that aimed extends next toward a drawn state, so
+the two components take turns. Problems 0-19 of six far B classes (c = (1, 2, 0.6): clutter
+r 0.02, free r 0, mesh r 0 and r 0.02, sphere r 0.02; c = (1, 0.7, 1.6): sphere r 0), PRM,
+10 s of CPU, two rounds each: 206 of 240 solved with the join going on, 201 with one aimed
+extension, 188 without; planning CPU in all 998, 1,094 and 1,274 s. LazyPRM (one round):
+104, 104 and 103 of 120.
 
 LazyPRM (the same sampler) grows its milestones the same way: it joins each to its nearest
 milestones without checking, and the motion to the one it grew from is answered from the
@@ -78,6 +79,9 @@ GROWTH_STEP = 0.5
 #: drawn state (RRT-Connect's greedy join of its two trees, Kuffner and LaValle 2000); False:
 #: every extension aims at a drawn state
 CONNECT = True
+#: the join goes on toward its aim while its extensions are valid all the way (RRT-Connect's
+#: CONNECT, until reached or trapped); False: one aimed extension
+REPEAT = True
 
 
 class GrownEdges:
@@ -131,8 +135,8 @@ class Growth:
         #: the valid motions of the current query (fed by the motion validator), or None
         self.graph: CheckedGraph | None = None
         self._side = 0
-        #: (side, a): the milestone just grown from a drawn state, the other side's next aim
-        self._aim: tuple[int, np.ndarray] | None = None
+        #: the next extension's aim instead of a drawn state (the join), or None
+        self._aim: np.ndarray | None = None
         self._stay = False
         #: figures: extensions tried, milestones grown
         self.tried = 0
@@ -168,11 +172,11 @@ class Growth:
         if lab[s] == lab[g]:
             return None
         aim, self._aim = self._aim, None
-        if not self._stay:  # after an aimed extension its side extends next, toward a draw
+        if not self._stay:  # after an aimed extension its side extends next
             self._side ^= 1
         self._stay = aim is not None
         if aim is not None:
-            target = aim[1]
+            target = aim
         members = np.flatnonzero(lab == lab[(s, g)[self._side]])
         P = np.array([G.points[i] for i in members])
         d = np.linalg.norm((P - target) * w, axis=1)
@@ -187,7 +191,9 @@ class Growth:
         self.grown += 1
         a = np.asarray(a, dtype=float)
         if CONNECT and aim is None:
-            self._aim = (self._side, a)
+            self._aim = a  # the other side aims at it next
+        elif CONNECT and REPEAT and ok and d[i] > self.step:
+            self._aim = aim  # valid all the way, not there yet: the same side again
         return m, a
 
     def record(self, m: np.ndarray, a: np.ndarray) -> None:
