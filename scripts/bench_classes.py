@@ -130,14 +130,11 @@ def _setup(no_query_bias: bool, worker: bool, no_bridge: bool = False,
         from rodplan.planning import prm_filter
 
         prm_filter.ENABLED = False
-    if no_growth:
+    if no_growth or no_connect:
         from rodplan.planning import bgrowth
 
-        bgrowth.GROWTH_SHARE = 0
-    if no_connect:
-        from rodplan.planning import bgrowth
-
-        bgrowth.CONNECT = False
+        bgrowth.GROWTH_SHARE = 0 if no_growth else bgrowth.GROWTH_SHARE
+        bgrowth.CONNECT = bgrowth.CONNECT and not no_connect
     if no_query_bias:
         from rodplan.planning import validity
 
@@ -247,8 +244,8 @@ def main(argv=None) -> int:
                     help="no grown milestones for PRM with local connection B "
                          "(rodplan/planning/bgrowth.py)")
     ap.add_argument("--no-connect", action="store_true",
-                    help="grown milestones, but no extensions aimed at the other component's "
-                         "last (rodplan/planning/bgrowth.py CONNECT)")
+                    help="grown milestones without the join: every extension toward a "
+                         "drawn state (rodplan/planning/bgrowth.py CONNECT)")
     ap.add_argument("--no-escape", action="store_true",
                     help="no escape tree for cornered ends (rodplan/planning/escape.py)")
     ap.add_argument("--goals", action="store_true",

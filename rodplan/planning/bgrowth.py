@@ -137,6 +137,7 @@ class Growth:
         self._side = 0
         #: the next extension's aim instead of a drawn state (the join), or None
         self._aim: np.ndarray | None = None
+        #: the last extension was aimed: its side extends next (no turn)
         self._stay = False
         #: figures: extensions tried, milestones grown
         self.tried = 0
@@ -161,10 +162,11 @@ class Growth:
         return (count - 1) % GROWTH_EVERY < GROWTH_SHARE
 
     def grow(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """(m, a): the milestone m of the start's or the goal's component (in turn) nearest
-        to the valid state ``target`` and the end a of the valid part of the B motion from m
-        toward it (at most ``step`` in y), or None (start and goal joined, nothing valid,
-        or a outside the box)."""
+        """(m, a): the milestone m of the start's or the goal's component (in turn; a join's
+        side while it goes on) nearest to the valid state ``target`` (or to the join's aim,
+        module docstring) and the end a of the valid part of the B motion from m toward it
+        (at most ``step`` in y), or None (start and goal joined, nothing valid, or a outside
+        the box)."""
         G, w = self.graph, self.chart.w
         s, g = G.ends(self.query, w)
         n = len(G.parent)  # PRM's other threads may add motions meanwhile
@@ -172,11 +174,10 @@ class Growth:
         if lab[s] == lab[g]:
             return None
         aim, self._aim = self._aim, None
-        if not self._stay:  # after an aimed extension its side extends next
+        if not self._stay:
             self._side ^= 1
         self._stay = aim is not None
-        if aim is not None:
-            target = aim
+        target = target if aim is None else aim
         members = np.flatnonzero(lab == lab[(s, g)[self._side]])
         P = np.array([G.points[i] for i in members])
         d = np.linalg.norm((P - target) * w, axis=1)
